@@ -1,0 +1,20 @@
+"""The one error type that `core` raises for bad input."""
+
+
+class MocapFormatError(ValueError):
+    """A motion-capture (or config) file that cannot be read as it is.
+
+    The message always names the file, the line (when one applies) and what is wrong,
+    so that a user can open the file and fix it.
+    """
+
+    def __init__(self, path, problem, line=None):
+        self.path = str(path)
+        self.line = line
+        self.problem = problem
+        where = f"{self.path}, line {line}" if line is not None else self.path
+        super().__init__(f"{where}: {problem}")
+
+
+class NotAHumanoidError(MocapFormatError):
+    """A skeleton that parses but cannot be built into a walking humanoid (e.g. a hand rig)."""
