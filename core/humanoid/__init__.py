@@ -1,0 +1,77 @@
+"""The MuJoCo humanoid of a mocap skeleton.
+
+    hum = build(clip)                 # Humanoid: .model, .spec, .plan, .preset
+    hum.summary()                     # nq, nv, nu, nbody, mass_kg, height_m
+    hum.to_xml()                      # MJCF text that loads in plain MuJoCo
+"""
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..errors import NotAHumanoidError
+from .builder import ROOT_JOINT, build_spec, standing_height
+from .config import HumanoidConfig
+from .plan import BodyPlan
+
+__all__ = ["build", "Humanoid", "HumanoidConfig", "BodyPlan", "NotAHumanoidError"]
+END_EFFECTOR_ROLES = ("foot", "hand", "head")
+
+
+@dataclass
+class Humanoid:
+    """A compiled humanoid and how its bodies map to the clip's joints."""
+
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    plan: list
+    preset: str
+    height_m: float
+
+    @property
+    def body_ids(self):
+        """(bodies,) MuJoCo body id of each plan entry."""
+        return np.array([self.model.body(p.name).id for p in self.plan])
+
+    @property
+    def source_joints(self):
+        """(bodies,) index of the clip joint each body stands for."""
+        return np.array([p.joint for p in self.plan])
+
+    @property
+    def hinge_qpos(self):
+        """Per body, the qpos addresses of its hinges (composition order)."""
+        return [np.array([self.model.joint(n).qposadr[0] for n in p.hinge_names], dtype=int) for p in self.plan]
+
+    @property
+    def end_effectors(self):
+        """Plan indices of the feet, hands and head."""
+        return [i for i, p in enumerate(self.plan) if p.role in END_EFFECTOR_ROLES]
+
+    @property
+    def mass_kg(self):
+        return float(self.model.body_mass.sum())
+
+    def to_xml(self):
+        return self.spec.to_xml()
+
+    def summary(self):
+        m = self.model
+        return {
+            "preset": self.preset, "nq": int(m.nq), "nv": int(m.nv), "nu": int(m.nu), "nbody": int(m.nbody),
+            "hinges": int(m.njnt - 1), "mass_kg": round(self.mass_kg, 3), "height_m": round(self.height_m, 4),
+            "timestep_s": float(m.opt.timestep),
+            "bodies": [{"name": p.name, "role": p.role, "hinges": len(p.hinge_names),
+                        "merged": len(p.members) - 1} for p in self.plan],
+        }
+
+
+def build(clip, config=None, **overrides):
+    """Build the humanoid of a clip (metres, z up); keyword overrides set HumanoidConfig fields."""
+    config = config or HumanoidConfig()
+    for k, v in overrides.items():
+        if not hasattr(config, k):
+            raise TypeError(f"unknown humanoid option {k!r}")
+        setattr(config, k, v)
+    spec, plan, preset = build_spec(clip, config)
+    return Humanoid(spec=spec, model=spec.compile(), plan=plan, preset=preset, height_m=standing_height(clip))

@@ -1,0 +1,28 @@
+"""Options of the humanoid builder."""
+from dataclasses import dataclass
+
+
+@dataclass
+class HumanoidConfig:
+    """How a skeleton becomes a MuJoCo humanoid."""
+
+    preset: str = "auto"
+    """'auto' (the paper's 38-DoF humanoid for CMU/Acclaim skeletons, else 'full'), 'cmu' or 'full'."""
+    total_mass_kg: float = 65.0
+    """Body mass; geom densities are scaled so the bodies add up to it."""
+    min_segment_m: float = 0.08
+    """A joint whose whole subtree spans less than this is merged into its parent (fingers, toes)."""
+    static_angle_rad: float = 1e-4
+    """A joint whose angles never move more than this in the clip is treated as rigid and merged."""
+    limit_margin_deg: float = 20.0
+    """BVH has no joint limits: a hinge's range is the clip's range widened by this margin."""
+    gain_scale: float = 1.0
+    """Multiplies every PD gain (kp and kd) of the paper's table."""
+    self_collision: bool = False
+    """Mocap often interpenetrates (hands on hips): only body-floor contacts by default."""
+    foot_width_m: float = 0.09
+    """Width of the box feet."""
+    timestep_s: float = 1.0 / 450.0
+    """Simulation step (the paper: 450 Hz)."""
+    floor_friction: float = 1.0
+    """Sliding friction of the floor."""
