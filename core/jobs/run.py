@@ -1,0 +1,183 @@
+"""`run_training`: the training loop of a job directory, stoppable and resumable.
+
+    result = run_training(env_factory, ppo_config, Budget(minutes=10), "jobs/ballet",
+                          resume=False, job_config=cfg_without_budget, on_iteration=print)
+
+Per iteration: collect samples_per_iter steps, PPO update, append a progress line, write
+the checkpoint (atomically), refresh status.json. Iterations are numbered from 1; the
+checkpoint records iteration, samples and training seconds, so a resumed job continues
+the same numbering and counts, with optimizer, normalizer and RNG state restored.
+
+Stopping:
+  - SIGTERM/SIGINT: the iteration in flight is aborted if it is still collecting (its
+    samples are dropped, the checkpoint on disk is the last completed iteration) or
+    finished if it is already updating; then policy.pt is written, status `cancelled`,
+    and the function returns normally (the worker exits 0).
+  - SIGKILL / power loss: nothing to do here; the last checkpoint is at most one
+    iteration old; `resume=True` drops progress lines newer than it and carries on.
+  - an exception: status `failed` with the message (and traceback), then re-raised.
+  - budget reached: policy.pt, status `done`.
+
+Resuming with a changed PPO config or job_config is refused (ConfigError naming the
+changed keys); the budget may change (e.g. to train longer). A resume with no checkpoint
+yet (killed while starting) starts from scratch. Env episodes restart on resume (the
+simulator state mid-episode is not checkpointed); the env's RNG continues via its
+state_dict.
+"""
+import dataclasses
+import os
+import pathlib
+import time
+import traceback
+
+from ..config_util import ConfigError, config_hash, to_dict
+from ..ppo.config import HASH_EXCLUDE, PPOConfig
+from ..ppo.rollout import Collector
+from ..ppo.trainer import PPO
+from . import status as st
+from .budget import Budget
+from .checkpoint import has_checkpoint, load_checkpoint, save_checkpoint, save_policy
+from .progress import append_progress, clear_progress, truncate_progress
+from .signals import StopFlag
+
+
+@dataclasses.dataclass
+class TrainResult:
+    state: str  # done | cancelled
+    iteration: int
+    samples: int
+    elapsed_s: float
+    job_dir: pathlib.Path
+
+
+def _fingerprint(ppo_config, job_config):
+    ppo = {k: v for k, v in to_dict(ppo_config).items() if k not in HASH_EXCLUDE}
+    return {"ppo": ppo, "job": job_config or {}}
+
+
+def _diff(a, b, prefix=""):
+    """Dotted keys whose values differ between two nested dicts."""
+    keys = []
+    for k in sorted(set(a) | set(b)):
+        va, vb = a.get(k), b.get(k)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            keys += _diff(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            keys.append(f"{prefix}{k}")
+    return keys
+
+
+def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
+                 job_config=None, on_iteration=None, stop_flag=None):
+    """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
+
+    env_factory: () -> VecEnv (see core.ppo.rollout); called once, after status `running`.
+    ppo_config:  PPOConfig (seed, threads, all learning settings).
+    budget:      Budget(samples=..., minutes=..., iterations=...).
+    job_dir:     directory (created if missing); must not hold a checkpoint unless resume.
+    resume:      continue from job_dir/checkpoint.pt.
+    job_config:  JSON-able dict of the rest of the job's settings (env, reward, clip; not the
+                 budget): stored in the checkpoint and compared on resume.
+    on_iteration: optional callback(record) after each iteration (e.g. print in headless mode).
+    stop_flag:   optional StopFlag-like object (is_set()) to stop from another thread.
+    """
+    job_dir = pathlib.Path(job_dir)
+    job_dir.mkdir(parents=True, exist_ok=True)
+    if not resume and has_checkpoint(job_dir):
+        raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
+    fingerprint = _fingerprint(ppo_config, job_config)
+    cfg_hash = config_hash(fingerprint)
+    env = None
+    with StopFlag() as signal_flag:
+        stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set
+        st.write_status(job_dir, st.RUNNING, pid=os.getpid())
+        try:
+            env = env_factory()
+            ppo = PPO(env.obs_dim, env.act_dim, ppo_config)
+            collector = Collector(env, ppo)
+            if resume and has_checkpoint(job_dir):
+                meta, ppo_state, env_state = load_checkpoint(job_dir)
+                if meta["config_hash"] != cfg_hash:
+                    changed = _diff(meta.get("fingerprint", {}), fingerprint)
+                    raise ConfigError(
+                        f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
+                        f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
+                ppo.load_state_dict(ppo_state)
+                if hasattr(env, "load_state_dict"):
+                    env.load_state_dict(env_state)
+                iteration, samples, elapsed = meta["iteration"], meta["samples"], meta["elapsed_s"]
+                truncate_progress(job_dir, iteration)
+                collector.reset(seed=None)
+            else:
+                iteration, samples, elapsed = 0, 0, 0.0
+                clear_progress(job_dir)
+                collector.reset(seed=ppo_config.seed)
+
+            def meta_now():
+                return {"iteration": iteration, "samples": samples, "elapsed_s": elapsed,
+                        "config_hash": cfg_hash, "fingerprint": fingerprint,
+                        "obs_dim": env.obs_dim, "act_dim": env.act_dim, "num_envs": env.num_envs,
+                        "saved_at": st.now_iso()}
+
+            if iteration == 0:
+                save_checkpoint(job_dir, ppo, env, meta_now())  # so a resume always has a start
+            T = ppo.rollout_length(env.num_envs)
+            session_start, base_elapsed = time.monotonic(), elapsed
+            while not budget.reached(iteration, samples, elapsed) and not stop():
+                t0 = time.monotonic()
+                rollout = collector.collect(T, should_stop=stop)
+                if rollout is None:
+                    break  # stopped mid-collection: drop it, the checkpoint is the last iteration
+                t1 = time.monotonic()
+                losses = ppo.update(rollout)
+                t2 = time.monotonic()
+                iteration += 1
+                samples += rollout.num_samples
+                elapsed = base_elapsed + (t2 - session_start)
+                record = _record(iteration, samples, elapsed, rollout, losses, t1 - t0, t2 - t1,
+                                 budget.eta_s(iteration, samples, elapsed))
+                # Progress first, checkpoint second: a kill in between leaves a line newer
+                # than the checkpoint, which a resume drops (never a gap in the numbering).
+                append_progress(job_dir, record)
+                save_checkpoint(job_dir, ppo, env, meta_now())
+                st.write_status(job_dir, st.RUNNING, iteration=iteration, samples=samples)
+                if on_iteration is not None:
+                    on_iteration(record)
+            final = st.CANCELLED if stop() and not budget.reached(iteration, samples, elapsed) else st.DONE
+            save_policy(job_dir, ppo, {"iteration": iteration, "samples": samples, "config_hash": cfg_hash})
+            st.write_status(job_dir, final, iteration=iteration, samples=samples,
+                            stopped_by_signal=signal_flag.signum)
+            return TrainResult(final, iteration, samples, elapsed, job_dir)
+        except KeyboardInterrupt:
+            st.write_status(job_dir, st.CANCELLED, error="interrupted")
+            raise
+        except BaseException as e:
+            st.write_status(job_dir, st.FAILED, error=f"{type(e).__name__}: {e}",
+                            traceback=traceback.format_exc())
+            raise
+        finally:
+            if env is not None and hasattr(env, "close"):
+                env.close()
+
+
+def _record(iteration, samples, elapsed, rollout, losses, rollout_s, update_s, eta_s):
+    s = rollout.stats
+    return {
+        "iteration": iteration,
+        "samples": samples,
+        "wall_s": elapsed,
+        "time": time.time(),
+        "imitation_return": s["imitation_return"],
+        "return": s["return"],
+        "episode_len": s["episode_len"],
+        "episodes": s["episodes"],
+        "reward_mean": s["reward_mean"],
+        "residual_force_mean": s["residual_force_mean"],
+        "unstable": s["unstable"],
+        "steps_per_s": rollout.num_samples / max(rollout_s + update_s, 1e-9),
+        "eta_s": eta_s,
+        "rollout_s": rollout_s,
+        "update_s": update_s,
+        **losses,
+        "terms": s["terms"],
+    }

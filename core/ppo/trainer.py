@@ -1,0 +1,136 @@
+"""The PPO learner: networks, optimizers, normalizer, RNGs, and the update step.
+
+    ppo = PPO(obs_dim, act_dim, config)        # seeds torch and numpy from config.seed
+    collector = Collector(env, ppo); collector.reset(seed=config.seed)
+    rollout = collector.collect(ppo.rollout_length(env.num_envs))
+    stats = ppo.update(rollout)                # epochs x minibatches, both networks
+    a = ppo.mean_action(raw_obs)               # deterministic action for test time
+    state = ppo.state_dict(); ppo.load_state_dict(state)   # tensors/lists only
+
+Random streams, all seeded from config.seed and all in state_dict(): torch's global RNG
+(network init), a torch.Generator (action noise), a numpy Generator (minibatch order).
+"""
+import json
+import math
+
+import numpy as np
+import torch
+
+from .config import PPOConfig
+from .gae import gae
+from .losses import clipped_surrogate, value_loss
+from .networks import GaussianPolicy, ValueNet
+from .normalizer import RunningNormalizer
+
+
+class PPO:
+    """Separate Adam optimizers for policy and value (different learning rates, as in the
+    paper); each minibatch takes one step of each."""
+
+    def __init__(self, obs_dim, act_dim, config: PPOConfig):
+        self.config, self.obs_dim, self.act_dim = config, int(obs_dim), int(act_dim)
+        torch.set_num_threads(config.num_threads)
+        torch.manual_seed(config.seed)
+        self.policy = GaussianPolicy(obs_dim, act_dim, config.policy_hidden, config.activation, config.log_std)
+        self.value_net = ValueNet(obs_dim, config.value_hidden, config.activation)
+        self.opt_policy = torch.optim.Adam(self.policy.parameters(), lr=config.policy_lr)
+        self.opt_value = torch.optim.Adam(self.value_net.parameters(), lr=config.value_lr)
+        self.normalizer = RunningNormalizer(obs_dim, clip=config.obs_clip, enabled=config.normalize_obs)
+        # Distinct seeds per stream so that e.g. more envs do not shift the minibatch order.
+        self.generator = torch.Generator().manual_seed(config.seed + 1)
+        self.rng = np.random.default_rng(config.seed + 2)
+
+    def rollout_length(self, num_envs):
+        """Steps per env per iteration: samples_per_iter rounded up to a multiple of num_envs."""
+        return max(1, math.ceil(self.config.samples_per_iter / num_envs))
+
+    # --- acting -----------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def act(self, obs_norm):
+        """Normalized obs (N, obs_dim) -> sampled actions (N, act_dim) float32, logp (N,), values (N,)."""
+        obs = torch.as_tensor(obs_norm, dtype=torch.float32)
+        actions, logp = self.policy.sample(obs, self.generator)
+        return actions.numpy(), logp.numpy().astype(np.float64), self.value_net(obs).numpy().astype(np.float64)
+
+    @torch.no_grad()
+    def value(self, obs_norm):
+        """Normalized obs (B, obs_dim) -> V (B,) float64."""
+        return self.value_net(torch.as_tensor(obs_norm, dtype=torch.float32)).numpy().astype(np.float64)
+
+    @torch.no_grad()
+    def mean_action(self, obs):
+        """Raw (unnormalized) obs (N, obs_dim) -> mean action (N, act_dim); statistics frozen."""
+        return self.policy(torch.as_tensor(self.normalizer(obs), dtype=torch.float32)).numpy()
+
+    # --- learning ---------------------------------------------------------------------------
+
+    def update(self, rollout):
+        """One PPO update on a Rollout: GAE, then `epochs` passes of shuffled minibatches.
+
+        Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac.
+        """
+        cfg = self.config
+        adv, ret = gae(rollout.rewards, rollout.values, rollout.dones, rollout.truncated,
+                       rollout.terminal_values, rollout.last_values, cfg.gamma, cfg.gae_lambda)
+        n = adv.size
+        obs = torch.from_numpy(rollout.obs.reshape(n, self.obs_dim))
+        actions = torch.from_numpy(rollout.actions.reshape(n, self.act_dim))
+        old_logp = torch.from_numpy(rollout.logp.reshape(n)).float()
+        adv = adv.reshape(n)
+        if cfg.normalize_advantages and n > 1:
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        adv = torch.from_numpy(adv).float()
+        ret = torch.from_numpy(ret.reshape(n)).float()
+        n_mb = max(1, round(n / cfg.minibatch_size))
+        sums = {"policy_loss": 0.0, "value_loss": 0.0, "approx_kl": 0.0, "clip_frac": 0.0}
+        steps = 0
+        for _ in range(cfg.epochs):
+            for idx in np.array_split(self.rng.permutation(n), n_mb):
+                idx = torch.from_numpy(idx)
+                logp = self.policy.log_prob(obs[idx], actions[idx])
+                pl, info = clipped_surrogate(logp, old_logp[idx], adv[idx], cfg.clip)
+                self._step(self.opt_policy, self.policy, pl)
+                vl = value_loss(self.value_net(obs[idx]), ret[idx])
+                self._step(self.opt_value, self.value_net, vl)
+                sums["policy_loss"] += pl.item()
+                sums["value_loss"] += vl.item()
+                sums["approx_kl"] += info["approx_kl"]
+                sums["clip_frac"] += info["clip_frac"]
+                steps += 1
+        return {k: v / steps for k, v in sums.items()}
+
+    def _step(self, opt, net, loss):
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.config.max_grad_norm is not None:
+            torch.nn.utils.clip_grad_norm_(net.parameters(), self.config.max_grad_norm)
+        opt.step()
+
+    # --- state ------------------------------------------------------------------------------
+
+    def state_dict(self):
+        """Everything needed to continue training bit-for-bit; tensors, numbers, strings only."""
+        return {
+            "policy": self.policy.state_dict(),
+            "value": self.value_net.state_dict(),
+            "opt_policy": self.opt_policy.state_dict(),
+            "opt_value": self.opt_value.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "rng": {
+                "torch": torch.get_rng_state(),
+                "generator": self.generator.get_state(),
+                # PCG64 state as JSON text: plain ints too big for a tensor.
+                "numpy": json.dumps(self.rng.bit_generator.state),
+            },
+        }
+
+    def load_state_dict(self, d):
+        self.policy.load_state_dict(d["policy"])
+        self.value_net.load_state_dict(d["value"])
+        self.opt_policy.load_state_dict(d["opt_policy"])
+        self.opt_value.load_state_dict(d["opt_value"])
+        self.normalizer.load_state_dict(d["normalizer"])
+        torch.set_rng_state(d["rng"]["torch"])
+        self.generator.set_state(d["rng"]["generator"])
+        self.rng.bit_generator.state = json.loads(d["rng"]["numpy"])

@@ -1,0 +1,117 @@
+"""run_training in-process on the toy env: outputs, checkpoints, failures, resume rules."""
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from core.config_util import ConfigError
+from core.jobs import Budget, load_checkpoint, load_policy, read_progress, read_status, run_training
+from core.jobs.checkpoint import save_checkpoint
+from core.ppo import PPO, Collector, ppo_config
+from toy_env import TOY_PPO, PointMassEnv
+
+CFG = ppo_config("fast", **TOY_PPO)
+TIMING = {"wall_s", "time", "steps_per_s", "eta_s", "rollout_s", "update_s"}
+
+
+def numbers(job_dir):
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in read_progress(job_dir)]
+
+
+def test_job_outputs_and_reproducibility(tmp_path):
+    res = run_training(PointMassEnv, CFG, Budget(iterations=4), tmp_path / "a")
+    assert (res.state, res.iteration, res.samples) == ("done", 4, 4 * 512)
+    status = read_status(tmp_path / "a")
+    assert status["state"] == "done" and status["error"] is None and status["iteration"] == 4
+    recs = read_progress(tmp_path / "a")
+    assert [r["iteration"] for r in recs] == [1, 2, 3, 4]
+    assert [r["samples"] for r in recs] == [512, 1024, 1536, 2048]
+    for key in ("imitation_return", "episode_len", "residual_force_mean", "steps_per_s", "eta_s", "wall_s"):
+        assert isinstance(recs[-1][key], float), key
+    assert set(recs[-1]["terms"]) == {"reach", "effort"} and recs[-1]["eta_s"] == 0.0
+    assert recs[0]["imitation_return"] != recs[0]["return"]  # the residual-like term is excluded
+    meta = json.loads((tmp_path / "a" / "policy.json").read_text())
+    assert (meta["obs_dim"], meta["act_dim"], meta["iteration"]) == (4, 2, 4)
+    pol = load_policy(tmp_path / "a")
+    assert pol(np.zeros((3, 4))).shape == (3, 2) and pol(np.zeros(4)).shape == (2,)
+
+    run_training(PointMassEnv, CFG, Budget(iterations=4), tmp_path / "b")
+    assert numbers(tmp_path / "a") == numbers(tmp_path / "b")
+    run_training(PointMassEnv, ppo_config("fast", **{**TOY_PPO, "seed": 1}), Budget(iterations=4), tmp_path / "c")
+    assert numbers(tmp_path / "a") != numbers(tmp_path / "c")
+
+
+def test_checkpoint_round_trip(tmp_path):
+    env = PointMassEnv()
+    ppo = PPO(env.obs_dim, env.act_dim, CFG)
+    col = Collector(env, ppo)
+    col.reset(seed=0)
+    ppo.update(col.collect(32))  # optimizer moments and normalizer statistics are non-trivial
+    save_checkpoint(tmp_path, ppo, env, {"iteration": 1})
+    meta, state, env_state = load_checkpoint(tmp_path)  # weights_only=True inside
+    other = PPO(env.obs_dim, env.act_dim, ppo_config("fast", **{**TOY_PPO, "seed": 99}))
+    other.load_state_dict(state)
+    env2 = PointMassEnv(seed=5)
+    env2.load_state_dict(env_state)
+    assert meta == {"iteration": 1} and env2.rng.random() == env.rng.random()
+    # Same state -> the same next update, bit for bit (weights, Adam moments, RNG streams).
+    rollout = col.collect(32)
+    a, b = ppo.update(rollout), other.update(rollout)
+    assert a == b
+    for x, y in zip(ppo.policy.parameters(), other.policy.parameters()):
+        assert torch.equal(x, y)
+    # (collect() folded the 2nd batch into ppo's normalizer only, so compare on normalized obs)
+    obs = torch.from_numpy(rollout.obs[0])
+    assert torch.equal(ppo.policy(obs), other.policy(obs))
+
+
+def test_resume_continues_numbering_and_counts_minutes_across_resumes(tmp_path):
+    run_training(PointMassEnv, CFG, Budget(iterations=2), tmp_path)
+    meta, _, _ = load_checkpoint(tmp_path)
+    assert (meta["iteration"], meta["samples"]) == (2, 1024) and meta["elapsed_s"] > 0
+    res = run_training(PointMassEnv, CFG, Budget(iterations=4), tmp_path, resume=True)
+    assert res.iteration == 4
+    recs = read_progress(tmp_path)
+    assert [r["iteration"] for r in recs] == [1, 2, 3, 4] and recs[-1]["samples"] == 2048
+    assert recs[2]["wall_s"] > recs[1]["wall_s"]
+    # A minutes budget already spent by earlier sessions: resume is done at once.
+    spent_min = recs[-1]["wall_s"] / 60
+    res = run_training(PointMassEnv, CFG, Budget(minutes=spent_min * 0.9), tmp_path, resume=True)
+    assert (res.state, res.iteration) == ("done", 4) and len(read_progress(tmp_path)) == 4
+
+
+def test_resume_refuses_changed_settings_and_fresh_start_refuses_a_used_dir(tmp_path):
+    run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path, job_config={"clip": "05_06"})
+    with pytest.raises(FileExistsError):
+        run_training(PointMassEnv, CFG, Budget(iterations=2), tmp_path)
+    changed = ppo_config("fast", **{**TOY_PPO, "gamma": 0.9})
+    with pytest.raises(ConfigError, match="ppo.gamma"):
+        run_training(PointMassEnv, changed, Budget(iterations=2), tmp_path, resume=True, job_config={"clip": "05_06"})
+    assert read_status(tmp_path)["state"] == "failed"
+    with pytest.raises(ConfigError, match="job.clip"):
+        run_training(PointMassEnv, CFG, Budget(iterations=2), tmp_path, resume=True, job_config={"clip": "x"})
+    # thread count is not a learning setting
+    more_threads = ppo_config("fast", **{**TOY_PPO, "num_threads": 2})
+    run_training(PointMassEnv, more_threads, Budget(iterations=2), tmp_path, resume=True, job_config={"clip": "05_06"})
+    assert read_status(tmp_path)["state"] == "done"
+    torch.set_num_threads(1)
+
+
+class Exploding(PointMassEnv):
+    def step(self, actions):
+        self.calls = getattr(self, "calls", 0) + 1
+        if self.calls > 40:
+            raise FloatingPointError("simulation exploded")
+        return super().step(actions)
+
+
+def test_exception_marks_failed_and_reraises(tmp_path):
+    with pytest.raises(FloatingPointError):
+        run_training(Exploding, CFG, Budget(iterations=5), tmp_path)
+    status = read_status(tmp_path)
+    assert status["state"] == "failed"
+    assert status["error"] == "FloatingPointError: simulation exploded"
+    assert "Traceback" in status["traceback"]
+    assert [r["iteration"] for r in read_progress(tmp_path)] == [1]
+    assert load_checkpoint(tmp_path)[0]["iteration"] == 1
