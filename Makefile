@@ -24,5 +24,16 @@ test: $(STAMP)
 bench: $(STAMP)
 	for f in bench/bench_*.py; do $(PY) $$f || exit 1; done
 
+# The installable extension zip, built by Blender's own extension CLI (the one behind
+# `blender --command extension build`), run from the bpy wheel with Blender's tag list.
+BL_SCRIPTS = $(firstword $(wildcard $(VENV)/lib/python3*/site-packages/bpy/*/scripts))
+BL_EXT = $(PY) $(BL_SCRIPTS)/addons_core/bl_pkg/cli/blender_ext.py
+BL_TAGS = --valid-tags $(BL_SCRIPTS)/modules/_bpy_internal/extensions/tags.py
+
+extension: $(STAMP)
+	$(BL_EXT) validate $(BL_TAGS) .
+	mkdir -p dist
+	$(BL_EXT) build $(BL_TAGS) --source-dir . --output-dir dist
+
 clean:
 	rm -rf build dist .pytest_cache

@@ -1,0 +1,97 @@
+"""The one place that knows how actions store F-Curves in each Blender version.
+
+- 4.2 / 4.3: an action owns a flat `Action.fcurves` list.
+- 4.4+ (slotted actions): action -> slot (what it animates) + layer -> keyframe strip ->
+  channelbag (per slot) -> fcurves. 4.4/4.5 keep `Action.fcurves` as a legacy proxy;
+  5.0 removed it. An object plays a slot through `animation_data.action_slot`.
+
+Keys are written in bulk with `keyframe_points.add(n)` + `foreach_set('co', ...)`,
+hundreds of times faster than per-frame `keyframe_insert`.
+"""
+import bpy
+import numpy as np
+
+SLOTTED = bpy.app.version >= (4, 4, 0)
+"""True when actions have slots, layers, strips and channelbags."""
+
+_LINEAR = 1
+"""Enum value of 'LINEAR' in Keyframe.interpolation (CONSTANT=0, LINEAR=1, BEZIER=2)."""
+
+
+def new_action(obj, name):
+    """Create an action, assign it to `obj` and return (action, fcurves collection).
+
+    The collection has `.new(data_path, index)` and iterates over the F-Curves; on 4.4+ it
+    is the channelbag of a new slot for `obj`, on 4.2 the action's own list.
+    """
+    action = bpy.data.actions.new(name)
+    adt = obj.animation_data or obj.animation_data_create()
+    if not SLOTTED:
+        adt.action = action
+        return action, action.fcurves
+    slot = action.slots.new(id_type="OBJECT", name=obj.name)
+    strip = action.layers.new("Layer").strips.new(type="KEYFRAME")
+    channelbag = strip.channelbag(slot, ensure=True)
+    adt.action = action
+    adt.action_slot = slot
+    return action, channelbag.fcurves
+
+
+def new_fcurve(fcurves, data_path, index, group):
+    """A new F-Curve in `fcurves` (from `new_action`), filed under the channel group `group`."""
+    if SLOTTED:
+        return fcurves.new(data_path, index=index, group_name=group)
+    return fcurves.new(data_path, index=index, action_group=group)
+
+
+def object_fcurves(obj):
+    """The F-Curves that animate `obj` (its action, and on 4.4+ its slot), or [] if none."""
+    adt = obj.animation_data
+    if adt is None or adt.action is None:
+        return []
+    if not SLOTTED:
+        return list(adt.action.fcurves)
+    slot = adt.action_slot
+    if slot is None:
+        return []
+    out = []
+    for layer in adt.action.layers:
+        for strip in layer.strips:
+            if strip.type == "KEYFRAME":
+                bag = strip.channelbag(slot)
+                if bag is not None:
+                    out.extend(bag.fcurves)
+    return out
+
+
+def assign_action(obj, action, slot=None):
+    """Make `obj` play `action` (on 4.4+ with `slot`, default: a slot for objects in it).
+
+    Returns the previous (action, slot) so that a caller can restore it.
+    """
+    adt = obj.animation_data or obj.animation_data_create()
+    previous = (adt.action, adt.action_slot if SLOTTED else None)
+    adt.action = action
+    if SLOTTED and action is not None:
+        if slot is None:
+            slot = next((s for s in action.slots if s.target_id_type in {"OBJECT", "UNSPECIFIED"}), None)
+        if slot is not None:
+            adt.action_slot = slot
+    return previous
+
+
+def write_keys(fcurve, frames, values, linear=True):
+    """Key `fcurve` at `frames` (n,) with `values` (n,) in bulk; linear interpolation by default."""
+    n = len(frames)
+    points = fcurve.keyframe_points
+    points.add(n)
+    co = np.empty(2 * n, dtype=np.float32)
+    co[0::2] = frames
+    co[1::2] = values
+    points.foreach_set("co", co)
+    if linear:
+        try:
+            points.foreach_set("interpolation", np.full(n, _LINEAR, dtype=np.int32))
+        except (TypeError, AttributeError):  # no bulk enum access: keep Bezier, exact on the keys
+            pass
+    fcurve.update()

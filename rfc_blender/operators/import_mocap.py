@@ -1,0 +1,81 @@
+"""File > Import > Motion Capture for RFC (.bvh) and (.asf/.amc): a file -> an armature."""
+import os
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy_extras.io_utils import ImportHelper
+
+from .. import armature_build
+from ..engine import MocapFormatError, mocap
+
+_UP_AXES = (
+    ("auto", "Auto", "Detect the up axis from the skeleton"),
+    ("y", "Y Up", "The file is Y up (most BVH and all ASF/AMC)"),
+    ("z", "Z Up", "The file is Z up"),
+)
+_UNITS = (("auto", "Auto", "BVH: from the skeleton's height; ASF: its declared units"),) + tuple(
+    (key, key, f"{metres:g} metres per file unit") for key, metres in mocap.UNITS_M.items())
+
+
+class _ImportMocap(ImportHelper):
+    """Shared properties and execute() of both importers."""
+
+    bl_options = {"REGISTER", "UNDO"}
+
+    up_axis: EnumProperty(name="Up Axis", items=_UP_AXES, default="auto")
+    units: EnumProperty(name="Units", items=_UNITS, default="auto",
+                        description="Length unit of the file; the armature is built in metres")
+    frame_start: IntProperty(name="Start Frame", default=1, description="Scene frame of the clip's first frame")
+    set_scene: BoolProperty(name="Set Scene Frame Rate and Range", default=True,
+                            description="Make the scene's fps and frame range those of the clip")
+
+    def execute(self, context):
+        kwargs = self.as_keywords(ignore=("filter_glob", "filepath"))
+        try:
+            obj = armature_build.import_mocap(context, self.filepath, **kwargs)
+        except MocapFormatError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        frames = int(context.scene.frame_end - context.scene.frame_start + 1) if self.set_scene else None
+        self.report({"INFO"}, f"Imported {os.path.basename(self.filepath)}: {len(obj.data.bones)} bones"
+                    + (f", {frames} frames" if frames else ""))
+        return {"FINISHED"}
+
+
+class RFC_OT_import_bvh(bpy.types.Operator, _ImportMocap):
+    """Import a BVH file as an armature with its animation, ready for RFC training"""
+
+    bl_idname = "rfc.import_bvh"
+    bl_label = "Import BVH for RFC"
+
+    filename_ext = ".bvh"
+    filter_glob: StringProperty(default="*.bvh", options={"HIDDEN"})
+
+
+class RFC_OT_import_amc(bpy.types.Operator, _ImportMocap):
+    """Import an ASF/AMC motion (with its ASF skeleton) as an armature, ready for RFC training"""
+
+    bl_idname = "rfc.import_amc"
+    bl_label = "Import ASF/AMC for RFC"
+
+    filename_ext = ".amc"
+    filter_glob: StringProperty(default="*.amc", options={"HIDDEN"})
+    asf: StringProperty(name="ASF Skeleton", subtype="FILE_PATH", default="",
+                        description="The .asf skeleton; empty: the CMU-named one beside the AMC or in ../asf")
+    fps: FloatProperty(name="Frame Rate", default=mocap.CMU_FPS, min=1.0, max=1000.0,
+                       description="AMC files do not store their rate (CMU's are 120 Hz)")
+
+    def draw(self, context):
+        """File browser sidebar: the ASF field says which skeleton an empty field will use."""
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(self, "asf")
+        if not self.asf:
+            found = mocap.find_asf(self.filepath) if self.filepath.lower().endswith(".amc") else None
+            text = f"Will use {os.path.basename(found)}" if found else "No ASF found beside the AMC"
+            layout.label(text=text, icon="INFO")
+        for name in ("fps", "up_axis", "units", "frame_start", "set_scene"):
+            layout.prop(self, name)
+
+
+CLASSES = (RFC_OT_import_bvh, RFC_OT_import_amc)

@@ -1,0 +1,47 @@
+"""Import a clip with the add-on's operator and compare evaluated bone heads with core.
+
+usage: python check_import.py FILE [ASF] [MAX_FRAMES]
+"""
+import sys
+
+import numpy as np
+
+import common
+
+
+def main(path, asf="", max_frames=300):
+    import bpy
+
+    common.use_source_tree()
+    from core.mocap import load
+
+    before = common.scene_counts()
+    if path.lower().endswith(".amc"):
+        ret = bpy.ops.rfc.import_amc(filepath=path, asf=asf)
+    else:
+        ret = bpy.ops.rfc.import_bvh(filepath=path)
+    assert ret == {"FINISHED"}, ret
+    after = common.scene_counts()
+    obj = bpy.context.object
+    assert obj.type == "ARMATURE"
+    clip = load(path, asf=asf or None)
+    names = [j.name for j in clip.skeleton.joints]
+    scene = bpy.context.scene
+    n = min(int(max_frames), clip.frames)
+    step = max(1, clip.frames // n)
+    idx = np.arange(0, clip.frames, step)[:n]
+    heads = common.bone_heads(obj, names, scene.frame_start + idx)
+    err = np.linalg.norm(heads - clip.joint_positions()[idx], axis=-1)
+    from rfc_blender import anim_compat
+
+    fcurves = anim_compat.object_fcurves(obj)
+    common.result(
+        max_err_mm=float(err.max() * 1000), frames_checked=int(len(idx)), bones=len(obj.data.bones),
+        joints=len(names), fps=scene.render.fps / scene.render.fps_base, clip_fps=clip.fps,
+        frame_start=scene.frame_start, frame_end=scene.frame_end, clip_frames=clip.frames,
+        fcurves=len(fcurves), keys=sorted({len(fc.keyframe_points) for fc in fcurves}),
+        added={k: after[k] - before[k] for k in after}, action=obj.animation_data.action.name)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

@@ -1,0 +1,55 @@
+"""Helpers for the bpy test scripts (each runs in its own process, see runner.py).
+
+A script prints one line `RFC_RESULT {json}` with its measurements and exits 0; any
+failed check raises, so the process exits non-zero with a traceback on stderr.
+"""
+import json
+import pathlib
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+RESULT_TAG = "RFC_RESULT "
+
+
+def use_source_tree():
+    """Register the add-on from the source tree (rfc_blender and core as top-level packages)."""
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+    import rfc_blender
+
+    rfc_blender.register()
+    return rfc_blender
+
+
+def result(**values):
+    """Report the script's measurements to the test (one JSON line on stdout)."""
+    print(RESULT_TAG + json.dumps(values), flush=True)
+
+
+def scene_counts():
+    """How many objects, armatures and actions the file holds (to check nothing was added)."""
+    import bpy
+
+    return {"objects": len(bpy.data.objects), "armatures": len(bpy.data.armatures), "actions": len(bpy.data.actions)}
+
+
+def bone_heads(obj, names, frames):
+    """World heads (len(frames), len(names), 3) of the evaluated pose bones at scene frames."""
+    import bpy
+    import numpy as np
+
+    scene = bpy.context.scene
+    order = [obj.pose.bones.find(n) for n in names]
+    assert min(order) >= 0, "a joint has no bone"
+    n_bones = len(obj.pose.bones)
+    buf = np.empty(16 * n_bones, dtype=np.float32)
+    out = np.empty((len(frames), len(names), 3))
+    for k, f in enumerate(frames):
+        scene.frame_set(int(f))
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        ob_eval = obj.evaluated_get(depsgraph)
+        ob_eval.pose.bones.foreach_get("matrix", buf)
+        mats = buf.reshape(n_bones, 4, 4).transpose(0, 2, 1)[order]
+        world = np.array(ob_eval.matrix_world)
+        out[k] = mats[:, :3, 3] @ world[:3, :3].T + world[:3, 3]
+    return out

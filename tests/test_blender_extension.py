@@ -1,0 +1,57 @@
+"""The extension frame: Blender's validator accepts the manifest, the zip ships only the
+add-on and its engine, and the installed zip works inside Blender (bpy, own process)."""
+import tomllib
+import zipfile
+
+import pytest
+
+from blender.runner import ROOT, extension_cli, run_script
+from conftest import mocap
+
+
+@pytest.fixture(scope="module")
+def built_zip(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dist")
+    proc = extension_cli("build", "--source-dir", ROOT, "--output-dir", out)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    zips = list(out.glob("*.zip"))
+    assert len(zips) == 1, proc.stdout
+    return zips[0]
+
+
+def test_manifest_passes_blenders_validator():
+    proc = extension_cli("validate", ROOT)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "Success" in proc.stdout
+    with open(ROOT / "blender_manifest.toml", "rb") as fh:
+        manifest = tomllib.load(fh)
+    assert manifest["id"] == "rfc_blender" and manifest["schema_version"] == "1.0.0"
+    assert manifest["blender_version_min"] == "4.2.0"
+    assert set(manifest["permissions"]) == {"files", "network"}
+
+
+def test_zip_ships_addon_and_engine_only(built_zip):
+    with zipfile.ZipFile(built_zip) as zf:
+        names = zf.namelist()
+    top = {n.split("/")[0] for n in names}
+    assert top == {"blender_manifest.toml", "__init__.py", "rfc_blender", "core"}, sorted(top)
+    assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
+    assert "rfc_blender/anim_compat.py" in names and "core/mocap/__init__.py" in names
+    proc = extension_cli("validate", built_zip)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_installed_zip_enables_and_imports(built_zip, tmp_path):
+    user = tmp_path / "blender_user"
+    user.mkdir()
+    bvh = mocap("robust/bvh_python/test_mocapbank.bvh")
+    out = run_script("check_install.py", built_zip, bvh, user_dir=user)
+    assert out["enabled"] and out["ret"] == ["FINISHED"]
+    installed = str(user / "extensions" / "user_default" / "rfc_blender")
+    for key in ("package_file", "op_file", "core_file"):
+        assert out[key].startswith(installed), (key, out[key])
+    assert out["op_module"].startswith("bl_ext.user_default.rfc_blender.rfc_blender.")
+    assert not out["top_level_core"], "the installed add-on must use its bundled core"
+    assert out["armature"] == "ARMATURE" and out["bones"] == 19
+    assert out["added"] == {"objects": 1, "armatures": 1, "actions": 1}
+    assert out["import_menu"] and out["disabled_removes_operator"]
