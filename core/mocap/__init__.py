@@ -37,6 +37,8 @@ def load(path, asf=None, up_axis="auto", units="auto", fps=None):
     Raises MocapFormatError (file, line, problem) for anything it cannot read.
     """
     path = os.fspath(path)
+    if fps is not None and not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
     if not os.path.exists(path):
         raise MocapFormatError(path, "no such file")
     ext = os.path.splitext(path)[1].lower()

@@ -50,7 +50,8 @@ def _sections(path, text):
         if not line:
             continue
         if line.startswith(":"):
-            key, _, rest = line.partition(" ")
+            key, *rest = line.split(None, 1)
+            rest = rest[0] if rest else ""
             current = key.lower()
             sections[current] = []
             if rest.strip():
@@ -106,6 +107,7 @@ def parse_asf(path):
 
 def _parse_root(path, lines, to_rad):
     order, axis_order, position, orientation = None, "XYZ", np.zeros(3), np.zeros(3)
+    axis_line = lines[0][0] if lines else None
     for n, line in lines:
         key, *vals = line.split()
         key = key.lower()
@@ -114,8 +116,10 @@ def _parse_root(path, lines, to_rad):
             bad = [v for v in order if v not in ("tx", "ty", "tz", "rx", "ry", "rz")]
             if bad:
                 raise MocapFormatError(path, f"root order has unknown channel {bad[0]!r}", n)
+            if len(set(order)) != len(order):
+                raise MocapFormatError(path, "root order lists a channel twice", n)
         elif key == "axis":
-            axis_order = vals[0] if vals else "XYZ"
+            axis_order, axis_line = (vals[0] if vals else "XYZ"), n
         elif key in ("position", "orientation"):
             if len(vals) != 3:
                 raise MocapFormatError(path, f"root {key} needs 3 values, found {len(vals)}", n)
@@ -126,7 +130,7 @@ def _parse_root(path, lines, to_rad):
                 orientation = v * to_rad
     if order is None:
         order = ["tx", "ty", "tz", "rx", "ry", "rz"]
-    c = _axis_frame(path, lines[0][0] if lines else None, orientation, axis_order)
+    c = _axis_frame(path, axis_line, orientation, axis_order)
     rot_listed = [v for v in order if v[0] == "r"]
     comp = rot_listed[::-1]
     axes = np.array([c @ AXES[v[1]] for v in comp]).reshape(-1, 3)
@@ -142,6 +146,8 @@ def _parse_bones(path, lines, to_rad):
         key, *vals = line.replace("(", " ( ").replace(")", " ) ").split()
         low = key.lower()
         if low == "begin":
+            if current is not None:
+                raise MocapFormatError(path, f"bone block begun at line {current['line']} has no 'end' before this 'begin'", n)
             current = {"line": n, "direction": None, "length": None, "axis": np.zeros(3), "axis_order": "XYZ",
                        "dof": [], "limits": []}
             continue
@@ -162,6 +168,8 @@ def _parse_bones(path, lines, to_rad):
             current["direction"] = np.array([parse_float(path, n, v, "direction") for v in vals])
         elif low == "length":
             current["length"] = parse_float(path, n, vals[0] if vals else "", "length")
+            if current["length"] < 0:
+                raise MocapFormatError(path, f"bone length {vals[0]} is negative", n)
         elif low == "axis":
             if len(vals) < 3:
                 raise MocapFormatError(path, f"axis needs 3 angles and an order, found {len(vals)} values", n)
@@ -172,6 +180,8 @@ def _parse_bones(path, lines, to_rad):
             bad = [v for v in vals if v.lower() not in ("rx", "ry", "rz", "tx", "ty", "tz", "l")]
             if bad:
                 raise MocapFormatError(path, f"unknown dof {bad[0]!r}", n)
+            if len(set(v.lower() for v in vals)) != len(vals):
+                raise MocapFormatError(path, "a dof is listed twice", n)
             current["dof"] = [v.lower() for v in vals]
             current["dof_line"] = n
         elif low in ("limits", "limits-cont"):
@@ -179,9 +189,11 @@ def _parse_bones(path, lines, to_rad):
             if len(nums) % 2:
                 raise MocapFormatError(path, "a limit needs two values (min max)", n)
             for a, b in zip(nums[::2], nums[1::2]):
-                lo, hi = (parse_float(path, n, v, "limit") if v.lower() not in ("-inf", "inf") else float(v) for v in (a, b))
+                lo, hi = (float(v) if v.lower() in ("-inf", "inf") else parse_float(path, n, v, "limit") for v in (a, b))
+                if lo > hi:
+                    raise MocapFormatError(path, f"limit ({a} {b}): the minimum exceeds the maximum", n)
                 current["limits"].append((lo, hi))
-            pending_limits = len(current["dof"]) - len(current["limits"])
+            pending_limits = max(0, len(current["dof"]) - len(current["limits"]))
             continue
         pending_limits = 0
     if current is not None:
@@ -201,6 +213,8 @@ def _finish_bone(path, b, bones, to_rad):
     if b["direction"] is None or b["length"] is None:
         raise MocapFormatError(path, f"bone {name!r} lacks a direction or a length", n)
     norm = np.linalg.norm(b["direction"])
+    if norm == 0 and b["length"] > 0:
+        raise MocapFormatError(path, f"bone {name!r} has length {b['length']:g} but no direction (0 0 0)", n)
     direction = b["direction"] / norm if norm > 0 else b["direction"]
     c = _axis_frame(path, b.get("axis_line", n), b["axis"], b["axis_order"])
     rot = [d for d in b["dof"] if d[0] == "r"]

@@ -1,11 +1,19 @@
-"""From a file's units and axes to metres and z up, with detection of both."""
+"""From a file's units and axes to metres and z up, with detection of both.
+
+Detection looks at the posed figure (a few frames spread over the clip), not at the rest
+pose: some files (e.g. pybvh's bvh_test3) have a Y-up skeleton that the root rotation
+stands up along Z. Only the largest part of the skeleton that is held together by rigid
+bones counts, so that a joint which travels away from its parent (Bandai's files put the
+travel on `Hips` below a fixed `joint_Root`) does not pass for the figure's height.
+"""
 import numpy as np
 
 from ..errors import MocapFormatError
 from .clip import Clip, Joint, Motion, Skeleton
 
-UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "cmu": 0.0254 / 0.45}
-"""Metres per unit; 'cmu' is the CMU/Acclaim unit (1/0.45 inch) that cgspeed's BVH files keep."""
+UNITS_M = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "cmu": 0.0254 / 0.45}
+"""Metres per unit. 'cmu' is the CMU/Acclaim unit (1/0.45 inch) that cgspeed's BVH files keep;
+'dm' is MakeHuman's unit."""
 TYPICAL_HEIGHT_M = 1.7
 UP_TO_Z = {
     "z": np.eye(3),
@@ -19,32 +27,57 @@ def sample_frames(frames, n=9):
     return np.unique(np.linspace(0, frames - 1, min(n, frames)).astype(int))
 
 
-def _bone_extent(clip):
-    """(3,) summed |bone vector| per axis over a few posed frames, in file units."""
-    sub = _subclip(clip, sample_frames(clip.frames))
-    pos = sub.joint_positions()
-    parents = np.array([j.parent for j in clip.skeleton.joints])
-    kids = parents >= 0
-    return np.abs(pos[:, kids] - pos[:, parents[kids]]).sum(axis=(0, 1))
-
-
 def _subclip(clip, frames):
     m = Motion(angles=clip.motion.angles[frames], translations=clip.motion.translations[frames])
     return Clip(clip.skeleton, m, clip.fps, clip.source)
 
 
+def rigid_part(clip, frames):
+    """(joints,) bool: the largest set of joints connected by bones of constant length.
+
+    A bone is rigid when its joint's local translation keeps its length over `frames`
+    (within 1 %); joints with translation channels that move (travel, not a bone) cut the tree.
+    """
+    skel = clip.skeleton
+    n = len(skel.joints)
+    length = np.linalg.norm(clip.motion.translations[frames], axis=-1)  # (frames, joints)
+    spread = length.max(axis=0) - length.min(axis=0)
+    rigid = spread <= 0.01 * np.median(length, axis=0) + 1e-9
+    group = np.arange(n)
+    for i, j in enumerate(skel.joints):  # parents come first
+        if j.parent >= 0 and rigid[i]:
+            group[i] = group[j.parent]
+    sizes = np.bincount(group, minlength=n)
+    return group == np.argmax(sizes)
+
+
+def _figure_points(clip, frames):
+    """(frames, points, 3) joints and end sites of the rigid part of the figure."""
+    sub = _subclip(clip, frames)
+    keep = rigid_part(clip, frames)
+    rot, pos = sub.global_transforms()
+    pts = [pos[:, keep]]
+    for i, j in enumerate(clip.skeleton.joints):
+        if keep[i] and j.end_sites:
+            pts.append(pos[:, i:i + 1] + np.einsum("fab,eb->fea", rot[:, i], np.array(j.end_sites)))
+    return np.concatenate(pts, axis=1)
+
+
+def _extent(clip):
+    """(3,) median over sampled frames of the figure's bounding-box size, file units."""
+    pts = _figure_points(clip, sample_frames(clip.frames))
+    return np.median(pts.max(axis=1) - pts.min(axis=1), axis=0)
+
+
 def detect_up_axis(clip):
-    """'y' or 'z': the axis along which the posed bones stack most (legs and spine)."""
-    ext = _bone_extent(clip)
+    """'y' or 'z': the axis along which the posed figure is tallest (x is never up)."""
+    ext = _extent(clip)
     return "z" if ext[2] > ext[1] else "y"
 
 
 def detect_units(clip, up_axis):
     """The unit of UNITS_M that makes the posed figure closest to a typical human height."""
-    sub = _subclip(clip, sample_frames(clip.frames))
-    axis = {"y": 1, "z": 2}[up_axis]
-    pts = np.concatenate([sub.joint_positions(), sub.end_site_positions()], axis=1)[..., axis]
-    height = float(np.median(pts.max(axis=1) - pts.min(axis=1)))
+    height = float(_extent(clip)[{"y": 1, "z": 2}[up_axis]])
     if not height > 0:
         raise MocapFormatError(clip.source, "the skeleton has no height: all joints lie at one level")
     return min(UNITS_M, key=lambda u: abs(np.log(height * UNITS_M[u] / TYPICAL_HEIGHT_M)))
@@ -56,8 +89,12 @@ def to_metres_z_up(clip, up_axis="auto", units="auto"):
         up_axis = detect_up_axis(clip)
     if up_axis not in UP_TO_Z:
         raise ValueError(f"up_axis must be 'auto', 'y' or 'z', not {up_axis!r}")
-    if isinstance(units, (int, float)):
-        scale, units = float(units), f"{float(units)} m"
+    if isinstance(units, (int, float)) and not isinstance(units, bool):
+        if not units > 0:
+            raise ValueError(f"units must be a positive number of metres per unit, not {units}")
+        scale = float(units)
+        # A number that is a named unit (an ASF's 'length 0.45' is CMU's) is reported by name.
+        units = next((u for u, m in UNITS_M.items() if abs(m - scale) <= 1e-9 * m), f"{scale:g} m")
     else:
         if units == "auto":
             units = detect_units(clip, up_axis)

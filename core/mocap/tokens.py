@@ -1,4 +1,4 @@
-"""Reading text files as (line number, token) streams, with errors that name the line."""
+"""Reading text files, and numbers from them, with errors that name the file and line."""
 import math
 
 from ..errors import MocapFormatError
@@ -15,7 +15,16 @@ def read_text(path):
         raise MocapFormatError(path, "the file is empty")
     if b"\0" in raw:
         raise MocapFormatError(path, "the file is binary, not text")
-    return raw.decode("utf-8", errors="replace")
+    # utf-8-sig drops a byte-order mark, which some Windows exporters write.
+    text = raw.decode("utf-8-sig", errors="replace")
+    if text.count("\ufffd") > max(16, len(text) // 100):
+        raise MocapFormatError(path, "the file is not text (it has many bytes that are not UTF-8)")
+    return text
+
+
+def shorten(token, n=40):
+    """A token cut to n characters for an error message."""
+    return token if len(token) <= n else token[:n] + "..."
 
 
 def parse_float(path, line, token, what="value"):
@@ -23,7 +32,7 @@ def parse_float(path, line, token, what="value"):
     try:
         value = float(token)
     except ValueError:
-        raise MocapFormatError(path, f"{what} {token!r} is not a number", line) from None
+        raise MocapFormatError(path, f"{what} {shorten(token)!r} is not a number", line) from None
     if not math.isfinite(value):
         raise MocapFormatError(path, f"{what} {token!r} is not a finite number", line)
     return value

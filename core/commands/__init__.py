@@ -1,0 +1,1 @@
+"""Subcommands of `python -m core`: one module each, see core/cli.py."""

@@ -1,0 +1,136 @@
+"""Tiny valid mocap files as text, for tests that break them on purpose (no shared data needed)."""
+
+TINY_BVH = """HIERARCHY
+ROOT Hips
+{
+\tOFFSET 0.0 0.0 0.0
+\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+\tJOINT Spine
+\t{
+\t\tOFFSET 0.0 10.0 0.0
+\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\tJOINT Head
+\t\t{
+\t\t\tOFFSET 0.0 50.0 0.0
+\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\t\tEnd Site
+\t\t\t{
+\t\t\t\tOFFSET 0.0 20.0 0.0
+\t\t\t}
+\t\t}
+\t}
+\tJOINT LeftUpLeg
+\t{
+\t\tOFFSET 10.0 -5.0 0.0
+\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\tJOINT LeftLeg
+\t\t{
+\t\t\tOFFSET 0.0 -45.0 0.0
+\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\t\tEnd Site
+\t\t\t{
+\t\t\t\tOFFSET 0.0 -45.0 0.0
+\t\t\t}
+\t\t}
+\t}
+}
+MOTION
+Frames: 3
+Frame Time: 0.0333333
+0.0 95.0 0.0 0.0 0.0 0.0 1.0 2.0 3.0 4.0 5.0 6.0 10.0 0.0 0.0 20.0 0.0 0.0
+1.0 95.0 2.0 0.0 1.0 0.0 1.5 2.5 3.5 4.5 5.5 6.5 12.0 0.0 0.0 22.0 0.0 0.0
+2.0 95.0 4.0 0.0 2.0 0.0 2.0 3.0 4.0 5.0 6.0 7.0 14.0 0.0 0.0 24.0 0.0 0.0
+"""
+"""Y up, cm, 5 joints, 18 channels, 3 frames; lines are 1-based as in an editor."""
+
+TINY_ASF = """# tiny Acclaim skeleton
+:version 1.10
+:name tiny
+:units
+  mass 1.0
+  length 0.45
+  angle deg
+:documentation
+  a root, two legs of two bones, a spine and a head
+:root
+   order TX TY TZ RX RY RZ
+   axis XYZ
+   position 0 0 0
+   orientation 0 0 0
+:bonedata
+  begin
+     id 1
+     name lfemur
+     direction 0.34202 -0.939693 0
+     length 7
+     axis 0 0 20  XYZ
+    dof rx ry rz
+    limits (-160.0 20.0)
+           (-70.0 70.0)
+           (-60.0 70.0)
+  end
+  begin
+     id 2
+     name ltibia
+     direction 0.34202 -0.939693 0
+     length 7
+     axis 0 0 20  XYZ
+    dof rx
+    limits (-10.0 170.0)
+  end
+  begin
+     id 3
+     name rfemur
+     direction -0.34202 -0.939693 0
+     length 7
+     axis 0 0 -20  XYZ
+    dof rx ry rz
+    limits (-160.0 20.0)
+           (-70.0 70.0)
+           (-70.0 60.0)
+  end
+  begin
+     id 4
+     name rtibia
+     direction -0.34202 -0.939693 0
+     length 7
+     axis 0 0 -20  XYZ
+    dof rx
+    limits (-10.0 170.0)
+  end
+  begin
+     id 5
+     name spine
+     direction 0 1 0
+     length 10
+     axis 0 0 0  XYZ
+    dof rx ry rz
+  end
+  begin
+     id 6
+     name head
+     direction 0 1 0
+     length 4
+     axis 0 0 0  XYZ
+  end
+:hierarchy
+  begin
+    root lfemur rfemur spine
+    lfemur ltibia
+    rfemur rtibia
+    spine head
+  end
+"""
+
+TINY_BONES = {"root": 6, "lfemur": 3, "ltibia": 1, "rfemur": 3, "rtibia": 1, "spine": 3}
+
+
+def tiny_amc(frames=3, header=True):
+    """An AMC for TINY_ASF: `frames` frames of small, smooth values (degrees)."""
+    lines = [":FULLY-SPECIFIED", ":DEGREES"] if header else []
+    for f in range(1, frames + 1):
+        lines.append(str(f))
+        for bone, n in TINY_BONES.items():
+            vals = [0.1 * f, 13.5, 0.2 * f, 1.0, 2.0 * f, 3.0] if bone == "root" else [f + k for k in range(n)]
+            lines.append(bone + " " + " ".join(f"{v:g}" for v in vals))
+    return "\n".join(lines) + "\n"
