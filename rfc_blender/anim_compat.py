@@ -92,6 +92,6 @@ def write_keys(fcurve, frames, values, linear=True):
     if linear:
         try:
             points.foreach_set("interpolation", np.full(n, _LINEAR, dtype=np.int32))
-        except (TypeError, AttributeError):  # no bulk enum access: keep Bezier, exact on the keys
+        except (TypeError, ValueError, RuntimeError, AttributeError):  # no bulk enum access: keep Bezier, exact on the keys
             pass
     fcurve.update()

@@ -87,12 +87,12 @@ def pose_basis(clip, rest_rot, rest_heads):
     rest_rot = np.asarray(rest_rot, dtype=float)
     rest_heads = np.asarray(rest_heads, dtype=float)
     local = clip.local_rotations()
-    bone_local = np.einsum("jba,fjbc,jcd->fjad", rest_rot, local, rest_rot)
+    bone_local = np.swapaxes(rest_rot, -1, -2) @ local @ rest_rot
     quats = continuous_quats(rotations.matrix_to_quat(bone_local))
     parents = np.array([j.parent for j in clip.skeleton.joints])
     parent_heads = np.where((parents >= 0)[:, None], rest_heads[np.maximum(parents, 0)], 0.0)
     rest_offset = rest_heads - parent_heads
-    locs = np.einsum("jba,fjb->fja", rest_rot, clip.motion.translations - rest_offset)
+    locs = ((clip.motion.translations - rest_offset)[..., None, :] @ rest_rot)[..., 0, :]
     moving = np.array([j.has_translation for j in clip.skeleton.joints])
     locs[:, ~moving] = 0.0
     return quats, locs

@@ -1,5 +1,6 @@
 """Export (bpy, own process): armature + action + frame range -> core Clip whose joint
-positions match the source within 1 mm, for the add-on's armatures and Blender's own BVH import."""
+positions match the source within 1 mm: the add-on's armatures, Blender's own BVH import,
+and a hand-keyed rig on a moving, scaled object."""
 from blender.runner import run_script
 from conftest import mocap
 
@@ -13,3 +14,4 @@ def test_export_round_trips(tmp_path):
     assert out["bvh_dofs"] == 3 * 22
     assert out["amc_action_restored"] and out["frame_current"] == 1
     assert out["native_rotation_mode"] != "QUATERNION", "Blender's importer keys Euler bones"
+    assert out["hand_err_mm"] < 1.0 and out["hand_translating"] == ["hip"], out

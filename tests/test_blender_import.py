@@ -1,6 +1,7 @@
 """Import operators (bpy, each check in its own process): evaluated bone heads match core's
 joint positions within 1 mm; scene fps and range follow the clip; bad files change nothing."""
 import csv
+import json
 
 import pytest
 
@@ -44,16 +45,21 @@ def test_bvh_ntsc_rate(tmp_path):
 
 
 # Whole-file problems have no line to point at.
-_NO_LINE = {"empty.bvh", "asf_missing_hierarchy.asf"}
+_NO_LINE = {"empty.bvh", "asf_missing_hierarchy.asf", "05_06.amc"}
 
 
 def test_bad_files_report_and_change_nothing(tmp_path):
     mocap("malformed/EXPECTED.tsv")
     with open(MOCAP / "malformed" / "EXPECTED.tsv", newline="") as fh:
         expected = {row["file"]: row["expected"] for row in csv.DictReader(fh, delimiter="\t")}
-    paths = [MOCAP / "malformed" / name for name in sorted(expected)]
-    out = run_script("check_bad_files.py", mocap("cmu/asf/12.asf"), *paths, user_dir=tmp_path)
-    assert len(out["files"]) == len(paths)
+    asf = str(mocap("cmu/asf/12.asf"))
+    amc_ok = str(MOCAP / "malformed" / "ok_16_15_first20.amc")
+    spec = [[str(MOCAP / "malformed" / name), amc_ok if name.endswith(".asf") else asf] for name in sorted(expected)]
+    # an AMC whose skeleton is not given and cannot be found (no cmu/asf/05.asf)
+    spec.append([str(mocap("cmu/amc/05_06.amc")), ""])
+    expected["05_06.amc"] = "error"
+    out = run_script("check_bad_files.py", json.dumps(spec), user_dir=tmp_path)
+    assert len(out["files"]) == len(spec)
     for res in out["files"]:
         name = res["path"].rsplit("/", 1)[-1]
         if expected[name] == "parse":
@@ -64,3 +70,16 @@ def test_bad_files_report_and_change_nothing(tmp_path):
         assert name in res["message"], res
         if name not in _NO_LINE:
             assert ", line " in res["message"], res
+    assert "skeleton" in out["files"][-1]["message"]
+
+
+def test_amc_finds_its_asf(tmp_path):
+    """No ASF given: 01_01.amc finds ../asf/01.asf (core.mocap.find_asf)."""
+    out = run_script("check_import.py", mocap("cmu/amc/01_01.amc"), "", 60, user_dir=tmp_path)
+    assert out["max_err_mm"] < TOL_MM and out["bones"] == 31
+
+
+def test_operators_have_undo_and_menu_entries(tmp_path):
+    out = run_script("check_import.py", mocap("malformed/ok_base_20frames.bvh"), "", 5, user_dir=tmp_path)
+    assert out["undo"] == {"rfc.import_bvh": True, "rfc.import_amc": True}
+    assert out["file_import_menu"] and out["sidebar_panel"] == "RFC"

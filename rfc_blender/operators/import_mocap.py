@@ -27,7 +27,8 @@ class _ImportMocap(ImportHelper):
                         description="Length unit of the file; the armature is built in metres")
     frame_start: IntProperty(name="Start Frame", default=1, description="Scene frame of the clip's first frame")
     set_scene: BoolProperty(name="Set Scene Frame Rate and Range", default=True,
-                            description="Make the scene's fps and frame range those of the clip")
+                            description="Make the scene's fps and frame range those of the clip "
+                                        "(off: one key per clip frame whatever the scene's rate)")
 
     def execute(self, context):
         kwargs = self.as_keywords(ignore=("filter_glob", "filepath"))
@@ -36,9 +37,9 @@ class _ImportMocap(ImportHelper):
         except MocapFormatError as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
-        frames = int(context.scene.frame_end - context.scene.frame_start + 1) if self.set_scene else None
-        self.report({"INFO"}, f"Imported {os.path.basename(self.filepath)}: {len(obj.data.bones)} bones"
-                    + (f", {frames} frames" if frames else ""))
+        start, end = obj.animation_data.action.frame_range
+        self.report({"INFO"}, f"Imported {os.path.basename(self.filepath)}: {len(obj.data.bones)} bones, "
+                    f"frames {int(start)}-{int(end)}")
         return {"FINISHED"}
 
 

@@ -1,27 +1,27 @@
 """Bad files through the import operators: an error report, CANCELLED, nothing added.
 
-usage: python check_bad_files.py ASF FILE...   (ASF: skeleton for the .amc files)
+usage: python check_bad_files.py JSON   JSON: a list of [file, asf] ("" asf: the operator's auto-find)
+An .asf as file is imported as the skeleton of the AMC given as its asf.
 """
+import json
 import sys
 
 import common
 
 
-def main(asf, *paths):
+def main(spec):
     import bpy
 
     common.use_source_tree()
     out = []
-    for path in paths:
+    for path, asf in json.loads(spec):
         before = common.scene_counts()
-        kwargs = {"filepath": path}
-        if path.lower().endswith(".amc"):
-            op, kwargs["asf"] = bpy.ops.rfc.import_amc, asf
+        if path.lower().endswith(".bvh"):
+            op, kwargs = bpy.ops.rfc.import_bvh, {"filepath": path}
         elif path.lower().endswith(".asf"):
-            op = bpy.ops.rfc.import_amc
-            kwargs["filepath"], kwargs["asf"] = path.replace("asf_missing_hierarchy.asf", "ok_16_15_first20.amc"), path
+            op, kwargs = bpy.ops.rfc.import_amc, {"filepath": asf, "asf": path}
         else:
-            op = bpy.ops.rfc.import_bvh
+            op, kwargs = bpy.ops.rfc.import_amc, {"filepath": path, "asf": asf}
         try:
             ret, message = op(**kwargs), ""
         except RuntimeError as err:  # bpy.ops raises with the operator's ERROR report

@@ -12,7 +12,7 @@ import common
 def main(path, asf="", max_frames=300):
     import bpy
 
-    common.use_source_tree()
+    rfc_blender = common.use_source_tree()
     from core.mocap import load
 
     before = common.scene_counts()
@@ -40,7 +40,10 @@ def main(path, asf="", max_frames=300):
         joints=len(names), fps=scene.render.fps / scene.render.fps_base, clip_fps=clip.fps,
         frame_start=scene.frame_start, frame_end=scene.frame_end, clip_frames=clip.frames,
         fcurves=len(fcurves), keys=sorted({len(fc.keyframe_points) for fc in fcurves}),
-        added={k: after[k] - before[k] for k in after}, action=obj.animation_data.action.name)
+        added={k: after[k] - before[k] for k in after}, action=obj.animation_data.action.name,
+        undo={op.bl_idname: "UNDO" in op.bl_options for op in (bpy.types.RFC_OT_import_bvh, bpy.types.RFC_OT_import_amc)},
+        file_import_menu=rfc_blender.ui.menus.draw_import in bpy.types.TOPBAR_MT_file_import.draw._draw_funcs,
+        sidebar_panel=bpy.types.VIEW3D_PT_rfc_import.bl_category)
 
 
 if __name__ == "__main__":
