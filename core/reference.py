@@ -76,8 +76,8 @@ def hinge_angles(rel, axes, hint=None):
 
     Exact when `rel` is reachable by the hinges. With fewer than three hinges the missing
     rotation is dropped (the axes are completed to a frame and the extra angle ignored).
-    `hint` (F, k): angles to stay close to (the file's own), which also fixes the 2 pi
-    branch; without it, successive frames are kept continuous.
+    Successive frames are kept continuous (no Euler-branch flips, no 2 pi wraps); `hint`
+    (F, k), the file's own angles, picks the branch of the first frame.
     """
     k = len(axes)
     if k == 0:
@@ -104,10 +104,12 @@ def hinge_angles(rel, axes, hint=None):
             # Of the two Euler solutions, the one whose completing third angle is ~0 is exact.
             best = np.argmin(np.abs(_wrap(sols[:, :, 2])), axis=0)
             sols = sols[best, np.arange(sols.shape[1]), :2][None]
-    if hint is not None:
-        d = np.abs(_wrap(sols - hint[None])).sum(axis=2)
-        best = sols[np.argmin(d, axis=0), np.arange(sols.shape[1])]
-        return hint + _wrap(best - hint)
+    # Continuity beats the file: mocap files themselves flip between the two Euler solutions
+    # (CMU 05_06 rfemur jumps by pi in all three angles), which would be a velocity spike.
+    start = sols[:, 0] if hint is None else hint[0] + _wrap(sols[:, 0] - hint[0])
+    first = int(np.argmin(np.abs(_wrap(start - (0 if hint is None else hint[0]))).sum(axis=1)))
+    sols = sols.copy()
+    sols[:, 0] = start[first]
     return np.unwrap(_continuous(sols), axis=0)
 
 

@@ -1,0 +1,120 @@
+"""The MuJoCo humanoid: the paper's preset, the general rule, the written XML."""
+import glob
+import json
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from core.errors import MocapFormatError, NotAHumanoidError
+from core.humanoid import build
+from core.mocap import find_asf, load
+from conftest import MOCAP, ROOT, mocap
+
+PAPER_HINGES = {"lfemur": 3, "rfemur": 3, "ltibia": 1, "rtibia": 1, "lfoot": 3, "rfoot": 3, "upperback": 3,
+                "lowerneck": 3, "lclavicle": 2, "rclavicle": 2, "lhumerus": 3, "rhumerus": 3, "lradius": 1, "rradius": 1}
+
+
+@pytest.fixture(scope="module")
+def ballet():
+    return load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
+
+
+def test_cmu_preset_is_the_papers_38_dof_humanoid(ballet):
+    hum = build(ballet)
+    m = hum.model
+    assert hum.preset == "cmu"
+    assert (m.nq, m.nv, m.nu) == (39, 38, 32)
+    assert 18 <= m.nbody - 1 <= 22
+    hinges = {p.name: len(p.hinge_names) for p in hum.plan if p.hinge_names}
+    assert hinges == PAPER_HINGES
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert m.opt.timestep == pytest.approx(1 / 450)
+    assert hum.mass_kg == pytest.approx(65.0)
+
+
+def test_gains_follow_the_papers_table(ballet):
+    m = build(ballet).model
+    for name, kp in (("lfemur_rx", 500), ("ltibia_rx", 500), ("lfoot_h0", 400), ("upperback_rx", 1000),
+                     ("lowerneck_rx", 200), ("lhumerus_rx", 400), ("lclavicle_ry", 400), ("lradius_rx", 300)):
+        act = m.actuator(name)
+        assert act.gainprm[0] == pytest.approx(kp), name
+        assert -act.biasprm[2] == pytest.approx(kp / 10), name  # kv
+        assert 50 <= act.forcerange[1] <= 200
+
+
+def test_mass_option_and_floor_contacts_only(ballet):
+    hum = build(ballet, total_mass_kg=80.0)
+    assert hum.mass_kg == pytest.approx(80.0)
+    m = hum.model
+    body_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]
+    floor = m.geom("floor").id
+    for g in body_geoms:  # a body geom collides with the floor but not with other body geoms
+        assert (m.geom_contype[g] & m.geom_conaffinity[floor]) or (m.geom_contype[floor] & m.geom_conaffinity[g])
+        assert not (m.geom_contype[g] & m.geom_conaffinity[body_geoms[0]])
+    feet = [m.geom_type[g] for g in body_geoms if m.body(m.geom_bodyid[g]).name in ("lfoot", "rfoot")]
+    assert feet and all(t == mujoco.mjtGeom.mjGEOM_BOX for t in feet)
+
+
+def test_cli_writes_xml_that_plain_mujoco_loads(tmp_path):
+    out = tmp_path / "h.xml"
+    proc = subprocess.run([sys.executable, "-m", "core", "humanoid", "--asf", str(mocap("cmu/asf/08.asf")),
+                           "--out", str(out), "--json"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)
+    for key in ("nq", "nv", "nu", "nbody", "mass_kg", "height_m"):
+        assert key in info
+    assert (info["nq"], info["nv"]) == (39, 38)
+    m = mujoco.MjModel.from_xml_path(str(out))
+    assert (m.nq, m.nu) == (39, 32)
+
+
+def test_cli_refuses_a_hand_with_a_clear_message():
+    proc = subprocess.run([sys.executable, "-m", "core", "humanoid", str(mocap("robust/jaanga/hand1.bvh"))],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    assert "hand1.bvh" in proc.stderr and "humanoid" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def _all_clips():
+    if not MOCAP.is_dir():
+        return []
+    files = sorted(glob.glob(str(MOCAP / "**" / "*.bvh"), recursive=True) + glob.glob(str(MOCAP / "**" / "*.amc"), recursive=True))
+    files = [f for f in files if "/malformed/" not in f]
+    # The 131 Bandai locomotion clips share one skeleton: a few of them stand for all.
+    return [f for f in files if "dataset-2_normal" not in f or f.endswith("_001.bvh")]
+
+
+ASF_FOR = {"02_01.amc": "12.asf", "backflip.amc": "backflip.asf", "charleston1.amc": "charleston.asf",
+           "charleston2.amc": "charleston.asf", "zeros.amc": "01.asf"}
+
+
+@pytest.mark.parametrize("path", _all_clips(), ids=lambda p: p.split("mocap/")[-1])
+def test_every_shared_clip_builds_or_is_refused_clearly(path):
+    name = path.split("/")[-1]
+    asf = str(MOCAP / "cmu" / "asf" / ASF_FOR[name]) if name in ASF_FOR else None
+    if path.endswith(".amc") and asf is None and find_asf(path) is None:
+        asf = str(MOCAP / "cmu" / "asf" / "08.asf")  # the paper plays every clip on subject 08
+    clip = load(path, asf=asf)
+    try:
+        hum = build(clip)
+    except NotAHumanoidError as e:
+        assert name in str(e)
+        assert len(clip.skeleton.joints) < 40 or "hand" in str(e).lower() or "leg" in str(e) or "arm" in str(e)
+        return
+    m = hum.model
+    assert m.nq == 7 + m.njnt - 1 and m.nu == m.njnt - 1
+    assert 10 <= m.nbody - 1 <= 40
+    assert 0.8 < hum.height_m < 2.3
+
+
+def test_non_humanoids_are_refused():
+    for rel in ("robust/jaanga/hand1.bvh", "robust/jaanga/hello-world.bvh", "robust/fairmotion/sinusoidal.bvh",
+                "robust/bvh_anim/test_simple.bvh"):
+        with pytest.raises(NotAHumanoidError) as err:
+            build(load(mocap(rel)))
+        assert isinstance(err.value, MocapFormatError)
+        assert rel.split("/")[-1] in str(err.value)
