@@ -134,3 +134,44 @@ def tiny_amc(frames=3, header=True):
             vals = [0.1 * f, 13.5, 0.2 * f, 1.0, 2.0 * f, 3.0] if bone == "root" else [f + k for k in range(n)]
             lines.append(bone + " " + " ".join(f"{v:g}" for v in vals))
     return "\n".join(lines) + "\n"
+
+
+# ---- the shared files: which ASF an AMC plays on, and loading each once per test run ---------
+
+AMC_SKELETON = {
+    "backflip": "backflip.asf",
+    "charleston1": "charleston.asf",
+    "charleston2": "charleston.asf",
+    "02_01": "12.asf",   # no 02.asf here; the source repo pairs it with 12 (same CMU bone set)
+    "zeros": "08.asf",
+}
+"""AMC stem -> ASF under cmu/asf; the others use their subject's ASF if present, else 08
+(the paper plays subjects 05, 88 and 90 on subject 08's skeleton)."""
+
+
+def asf_for(amc_path):
+    """The ASF (a Path) that an AMC of the shared data is loaded with."""
+    from conftest import MOCAP
+
+    stem = amc_path.stem
+    own = MOCAP / "cmu" / "asf" / (stem.split("_")[0] + ".asf")
+    return MOCAP / "cmu" / "asf" / AMC_SKELETON.get(stem, own.name if own.exists() else "08.asf")
+
+
+_CACHE = {}
+
+
+def load_shared(rel, asf=None):
+    """core.mocap.load of a shared file (path under ../shared/mocap), cached for the session."""
+    from conftest import mocap
+    from core.mocap import load
+
+    key = (rel, asf)
+    if key not in _CACHE:
+        path = mocap(rel)
+        if asf is None and path.suffix == ".amc":
+            asf_path = asf_for(path)
+        else:
+            asf_path = mocap(asf) if asf else None
+        _CACHE[key] = load(path, asf=asf_path)
+    return _CACHE[key]

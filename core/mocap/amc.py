@@ -3,56 +3,55 @@ import numpy as np
 
 from ..errors import MocapFormatError
 from .clip import Motion
-from .tokens import parse_float, read_text
+from .tokens import parse_float, read_text, shorten
 
 CMU_FPS = 120.0
 
 
 def parse_amc(path, asf, fps=CMU_FPS):
-    """Parse an AMC file against an AsfSkeleton -> Motion (file units and axes).
+    """Parse an AMC file against an AsfSkeleton -> (Motion in file units and axes, fps).
 
     Angles are degrees when the file says :DEGREES, radians when it says :RADIANS, and the
-    ASF's angle unit otherwise. Every frame must give the same bones as the first frame;
-    bones that no frame mentions keep a zero rotation.
+    ASF's angle unit otherwise (CMU's say deg). Every frame must give the same bones as the
+    first frame; bones that no frame mentions keep a zero rotation. The structure is checked
+    line by line; the numbers are converted in bulk per bone (the first bad one in the file
+    is then looked up to name its line).
     """
-    skel = asf.skeleton
     text = read_text(path)
     unit = asf.angle_unit
     frames, current = [], None
     for n, raw in enumerate(text.splitlines(), 1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
+        words = raw.split()
+        if not words or words[0][0] == "#":
             continue
-        if line.startswith(":"):
-            word = line.split()[0].upper()
-            if word == ":DEGREES":
+        head = words[0]
+        if head[0] == ":":
+            if head.upper() == ":DEGREES":
                 unit = "deg"
-            elif word == ":RADIANS":
+            elif head.upper() == ":RADIANS":
                 unit = "rad"
             continue
-        words = line.split()
-        if len(words) == 1 and words[0].isdigit():
-            current = {"number": int(words[0]), "line": n, "bones": {}}
+        if len(words) == 1 and head.isdigit():
+            current = {"number": int(head), "line": n, "bones": {}}
             frames.append(current)
             continue
         if current is None:
-            raise MocapFormatError(path, f"bone values before the first frame number: {line[:40]!r}", n)
-        name, vals = words[0], words[1:]
-        if name not in asf.amc_columns:
-            raise MocapFormatError(path, f"bone {name!r} is not in the skeleton {asf.path}", n)
-        if name in current["bones"]:
-            raise MocapFormatError(path, f"bone {name!r} appears twice in frame {current['number']}", n)
-        expected = len(asf.amc_columns[name])
-        if len(vals) != expected:
-            raise MocapFormatError(path, f"bone {name!r} has {len(vals)} values, the skeleton gives it {expected}", n)
-        current["bones"][name] = [parse_float(path, n, v, f"{name} value") for v in vals]
+            raise MocapFormatError(path, f"bone values before the first frame number: {shorten(raw.strip())!r}", n)
+        columns = asf.amc_columns.get(head)
+        if columns is None:
+            raise MocapFormatError(path, f"bone {shorten(head)!r} is not in the skeleton {asf.path}", n)
+        if head in current["bones"]:
+            raise MocapFormatError(path, f"bone {head!r} appears twice in frame {current['number']}", n)
+        if len(words) - 1 != len(columns):
+            raise MocapFormatError(path, f"bone {head!r} has {len(words) - 1} values, the skeleton gives it {len(columns)}", n)
+        current["bones"][head] = (n, words[1:])
     if not frames:
         raise MocapFormatError(path, "no frames: the file has no motion")
-    _check_frames(path, frames, text)
-    return _to_motion(asf, frames, unit), fps
+    _check_frames(path, frames)
+    return _to_motion(path, asf, frames, unit), fps
 
 
-def _check_frames(path, frames, text):
+def _check_frames(path, frames):
     expected = set(frames[0]["bones"])
     if not expected:
         raise MocapFormatError(path, f"frame {frames[0]['number']} has no bone values", frames[0]["line"])
@@ -64,10 +63,29 @@ def _check_frames(path, frames, text):
             why = "the file ends inside this frame" if last else "this frame lacks bones the first frame has"
             raise MocapFormatError(path, f"frame {f['number']}: {why} ({', '.join(sorted(missing))})", f["line"])
         if extra:
-            raise MocapFormatError(path, f"frame {f['number']} has bones the first frame lacks ({', '.join(sorted(extra))})", f["line"])
+            raise MocapFormatError(path, f"frame {f['number']} has bones the first frame lacks ({', '.join(sorted(extra))})",
+                                   f["bones"][min(extra)][0])
 
 
-def _to_motion(asf, frames, unit):
+def _bone_values(name, frames):
+    """(frames, values) floats of one bone, or None when one is not a finite number."""
+    try:
+        values = np.array([f["bones"][name][1] for f in frames], dtype=float)
+    except ValueError:
+        return None
+    return values if np.isfinite(values).all() else None
+
+
+def _raise_first_bad_value(path, frames):
+    """Name the first value in the file (by line) that is not a finite number."""
+    rows = sorted((n, name, vals) for f in frames for name, (n, vals) in f["bones"].items())
+    for n, name, vals in rows:
+        for t in vals:
+            parse_float(path, n, t, f"{name} value")
+    raise AssertionError("a bad value was seen but not found again")
+
+
+def _to_motion(path, asf, frames, unit):
     skel = asf.skeleton
     nf = len(frames)
     to_rad = np.pi / 180.0 if unit == "deg" else 1.0
@@ -75,10 +93,13 @@ def _to_motion(asf, frames, unit):
     translations = np.broadcast_to(np.array([j.offset for j in skel.joints]), (nf, len(skel.joints), 3)).copy()
     for name in frames[0]["bones"]:
         j = skel.index[name]
-        values = np.array([f["bones"][name] for f in frames])
+        values = _bone_values(name, frames)
+        if values is None:
+            _raise_first_bad_value(path, frames)
         for col, (kind, k) in enumerate(asf.amc_columns[name]):
             if kind == "t":
                 translations[:, j, k] = values[:, col]
             else:
                 angles[:, skel.dof_slices[j].start + k] = values[:, col] * to_rad
+    # Unwrapped along time, as for BVH: a 179 -> -179 degree step is 2 degrees.
     return Motion(angles=np.unwrap(angles, axis=0), translations=translations)

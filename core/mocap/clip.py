@@ -140,9 +140,16 @@ class Clip:
         out = [pos[:, i] + rot[:, i] @ np.asarray(e) for i, j in enumerate(self.skeleton.joints) for e in j.end_sites]
         return np.stack(out, axis=1) if out else np.zeros((self.frames, 0, 3))
 
+    def frame_range(self, start, stop=None):
+        """The clip cut to frames [start, stop) (a view-free copy; same skeleton and rate)."""
+        stop = start + 1 if stop is None else stop
+        m = Motion(angles=self.motion.angles[start:stop].copy(), translations=self.motion.translations[start:stop].copy())
+        return Clip(self.skeleton, m, self.fps, self.source, self.up_axis, self.units, self.scale)
+
     def height_m(self, frame=0):
-        """Standing height estimate: vertical extent of joints and end sites at `frame`."""
-        pts = np.concatenate([self.joint_positions()[frame], self.end_site_positions()[frame]])
+        """Standing height estimate: vertical extent of joints and end sites at `frame`, metres."""
+        one = self.frame_range(frame % self.frames)
+        pts = np.concatenate([one.joint_positions()[0], one.end_site_positions()[0]])
         return float(pts[:, 2].max() - pts[:, 2].min())
 
     def resample(self, fps):

@@ -1,0 +1,160 @@
+"""`python -m core inspect`, the subcommand registry, and `core` without bpy."""
+import ast
+import json
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+from core import cli
+from core.mocap import load
+from core.mocap.synthetic import write_walk_bvh
+from mocap_fixtures import TINY_ASF, tiny_amc
+from conftest import ROOT
+
+CORE = ROOT / "core"
+
+
+@pytest.fixture
+def walk(tmp_path):
+    return write_walk_bvh(tmp_path / "walk.bvh", frames=60, fps=30.0)
+
+
+def _run(capsys, *argv):
+    status = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_inspect_text(capsys, walk):
+    status, out, err = _run(capsys, "inspect", walk)
+    assert status == 0 and not err
+    for text in ("60 at 30 fps", "2.000 s", "up axis    y", "units      cm", "LeftUpLeg", "Xrotation", "position"):
+        assert text in out
+    assert "height     1." in out
+
+
+def test_inspect_json(capsys, walk):
+    status, out, _ = _run(capsys, "inspect", walk, "--json")
+    info = json.loads(out)
+    clip = load(walk)
+    assert status == 0
+    assert info["frames"] == 60 and info["fps"] == 30 and info["duration_s"] == pytest.approx(2.0)
+    assert info["joints"] == len(clip.skeleton.joints) == len(info["skeleton"])
+    assert info["skeleton"][0] == {"name": "Hips", "parent": None, "end_sites": 0,
+                                   "channels": ["position", "Zrotation", "Xrotation", "Yrotation"]}
+    assert info["up_axis"] == "y" and info["units"] == "cm" and 1.5 < info["height_m"] < 2.0
+
+
+def test_inspect_amc_with_asf_and_options(capsys, tmp_path):
+    (tmp_path / "t.asf").write_text(TINY_ASF)
+    (tmp_path / "t.amc").write_text(tiny_amc(5))
+    status, out, _ = _run(capsys, "inspect", tmp_path / "t.amc", "--asf", tmp_path / "t.asf", "--json", "--fps", "60")
+    info = json.loads(out)
+    assert status == 0 and info["frames"] == 5 and info["fps"] == 60 and info["units"] == "cmu"
+    status, out, _ = _run(capsys, "inspect", tmp_path / "t.amc", "--asf", tmp_path / "t.asf", "--json", "--units", "0.01")
+    assert json.loads(out)["metres_per_unit"] == 0.01
+
+
+def test_inspect_up_and_units_override(capsys, walk):
+    status, out, _ = _run(capsys, "inspect", walk, "--json", "--up", "z", "--units", "mm")
+    info = json.loads(out)
+    assert status == 0 and info["up_axis"] == "z" and info["units"] == "mm"
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["inspect", "{tmp}/missing.bvh"], ["missing.bvh", "no such file"]),
+    (["inspect", "{tmp}/bad.bvh"], ["bad.bvh", "line 4", "OFFSET"]),
+    (["inspect", "{tmp}/t.amc"], ["t.amc", ".asf"]),
+    (["inspect", "{tmp}/t.txt"], ["t.txt", "unknown file type"]),
+    (["inspect", "{walk}", "--units", "furlong"], ["--units", "furlong"]),
+    (["inspect", "{walk}", "--fps", "-3"], ["--fps"]),
+])
+def test_inspect_errors(capsys, tmp_path, walk, argv, words):
+    (tmp_path / "bad.bvh").write_text("HIERARCHY\nROOT Hips\n{\nOFFSET 0 0\n")
+    (tmp_path / "t.amc").write_text(tiny_amc())
+    (tmp_path / "t.txt").write_text("hello")
+    status, out, err = _run(capsys, *[a.format(tmp=tmp_path, walk=walk) for a in argv])
+    assert status == 1 and not out
+    assert err.startswith("error: ") and "Traceback" not in err
+    for w in words:
+        assert w in err
+
+
+def test_usage_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["inspect"])
+    assert info.value.code == 2
+    with pytest.raises(SystemExit):
+        cli.main(["no-such-command"])
+
+
+def test_registry_finds_every_command_module():
+    names = cli.command_modules()
+    assert {"inspect", "demo"} <= set(names)
+    for name, module in names.items():
+        assert callable(module.add_parser) and callable(module.run), name
+    parser = cli.build_parser()
+    assert parser.parse_args(["inspect", "x.bvh"])._run is names["inspect"].run
+
+
+def test_demo_clip_without_shared_data(tmp_path):
+    from core.commands.demo import demo_clip
+
+    clip, what = demo_clip(synthetic=True, tmpdir=str(tmp_path))
+    assert "synthetic" in what and clip.frames > 30 and 1.5 < clip.height_m() < 2.0
+
+
+# ---- core without bpy -------------------------------------------------------------------
+
+BLOCK_BPY = "import sys; sys.modules['bpy'] = None; "
+
+
+def _python(code, *args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-c", BLOCK_BPY + code, *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_core_imports_without_bpy():
+    res = _python("import core, core.mocap, core.cli, core.rotations, core.errors, core.mocap.synthetic; "
+                  "core.cli.command_modules(); print('ok')")
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr
+
+
+def test_cli_runs_without_bpy(walk, tmp_path):
+    run = "import runpy; sys.argv = ['core'] + sys.argv[1:]; runpy.run_module('core', run_name='__main__')"
+    res = _python(run, "inspect", walk, "--json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["frames"] == 60
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n")
+    res = _python(run, "inspect", bad)
+    assert res.returncode == 1 and res.stdout == ""
+    assert res.stderr.strip().splitlines() == [res.stderr.strip()]  # one line, no traceback
+    assert str(bad) in res.stderr and "line 3" in res.stderr
+
+
+def _imports(path):
+    """(module names imported, relative?) of one source file."""
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                yield a.name, False
+        elif isinstance(node, ast.ImportFrom):
+            yield node.module or "", node.level > 0
+        elif isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) in (
+                "import_module", "__import__") and node.args and isinstance(node.args[0], ast.Constant):
+            yield str(node.args[0].value), str(node.args[0].value).startswith(".")
+
+
+def test_no_core_module_imports_bpy_or_core_absolutely():
+    """core never imports bpy, and imports itself only relatively (it is also a subpackage)."""
+    files = sorted(CORE.rglob("*.py"))
+    assert len(files) > 10
+    for path in files:
+        for name, relative in _imports(path):
+            root = name.split(".")[0]
+            assert root != "bpy" or relative, f"{path.relative_to(ROOT)} imports {name}"
+            assert relative or root not in ("core", "rfc_blender"), f"{path.relative_to(ROOT)}: absolute import of {name}"
