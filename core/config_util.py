@@ -42,8 +42,9 @@ def from_dict(cls, d, where=None):
 
 
 def _convert(tp, value, where):
-    """Coerce JSON values to the annotated type where it is unambiguous (lists -> tuples,
-    dicts -> nested dataclasses); anything else is passed through for the dataclass to check."""
+    """Check and coerce a JSON value to the annotated type: lists -> tuples, dicts -> nested
+    dataclasses, int -> float; int/float/str/bool must match (ConfigError naming the key).
+    Other annotations pass through for the dataclass's own checks."""
     if tp is None:
         return value
     if dataclasses.is_dataclass(tp) and isinstance(value, dict):
@@ -56,15 +57,25 @@ def _convert(tp, value, where):
         if len(args) == 1:
             return _convert(args[0], value, where)
         return value
-    if (tp is tuple or origin is tuple) and isinstance(value, (list, tuple)):
+    if tp is tuple or origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list, got {value!r}")
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
         return tuple(value)
     if tp is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
+    if tp in (int, float, str, bool):
+        # bool is an int in Python, but `"epochs": true` is a mistake, not 1
+        if not isinstance(value, tp) or (tp is not bool and isinstance(value, bool)):
+            raise ConfigError(f"{where}: expected {tp.__name__}, got {value!r}")
     return value
 
 
 def to_dict(cfg):
-    """Plain, JSON-able dict of a dataclass config (recursive; tuples become lists)."""
+    """Plain, JSON-able dict of a dataclass config or a dict holding some (recursive;
+    tuples become lists)."""
     def plain(v):
         if dataclasses.is_dataclass(v):
             return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
@@ -79,7 +90,6 @@ def to_dict(cfg):
 def config_hash(cfg, exclude=()):
     """Short sha256 of the canonical JSON of `cfg` (dataclass or dict), minus top-level
     keys in `exclude` (settings that do not change results, e.g. thread counts)."""
-    d = to_dict(cfg) if dataclasses.is_dataclass(cfg) else dict(cfg)
-    d = {k: v for k, v in d.items() if k not in set(exclude)}
+    d = {k: v for k, v in to_dict(cfg).items() if k not in set(exclude)}
     blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:16]

@@ -88,7 +88,7 @@ def test_resume_refuses_changed_settings_and_fresh_start_refuses_a_used_dir(tmp_
     changed = ppo_config("fast", **{**TOY_PPO, "gamma": 0.9})
     with pytest.raises(ConfigError, match="ppo.gamma"):
         run_training(PointMassEnv, changed, Budget(iterations=2), tmp_path, resume=True, job_config={"clip": "05_06"})
-    assert read_status(tmp_path)["state"] == "failed"
+    assert read_status(tmp_path)["state"] == "done"  # a refused resume leaves the job as it was
     with pytest.raises(ConfigError, match="job.clip"):
         run_training(PointMassEnv, CFG, Budget(iterations=2), tmp_path, resume=True, job_config={"clip": "x"})
     # thread count is not a learning setting
@@ -115,3 +115,40 @@ def test_exception_marks_failed_and_reraises(tmp_path):
     assert "Traceback" in status["traceback"]
     assert [r["iteration"] for r in read_progress(tmp_path)] == [1]
     assert load_checkpoint(tmp_path)[0]["iteration"] == 1
+
+
+def test_status_transitions_keep_created_at(tmp_path):
+    from core.jobs import write_status
+    queued = write_status(tmp_path, "queued")
+    assert queued["state"] == "queued" and queued["error"] is None
+    run_training(PointMassEnv, CFG, Budget(samples=600), tmp_path)  # overshoots to whole iterations
+    status = read_status(tmp_path)
+    assert status["created_at"] == queued["created_at"] and status["finished_at"] >= status["started_at"]
+    assert (status["state"], status["samples"]) == ("done", 1024)
+    with pytest.raises(ValueError):
+        write_status(tmp_path, "paused")
+
+
+def test_stop_inside_an_iteration_keeps_policy_equal_to_checkpoint(tmp_path):
+    from core.jobs import StopFlag
+    flag = StopFlag()
+
+    class StopsMidway(PointMassEnv):
+        def step(self, actions):
+            self.calls = getattr(self, "calls", 0) + 1
+            if self.calls == 32 * 2 + 5:  # inside the 3rd iteration's collection
+                flag.set()
+            return super().step(actions)
+
+    res = run_training(StopsMidway, CFG, Budget(iterations=10), tmp_path, stop_flag=flag)
+    assert (res.state, res.iteration) == ("cancelled", 2)
+    _, state, _ = load_checkpoint(tmp_path)
+    pol = torch.load(tmp_path / "policy.pt", weights_only=True)
+    assert pol["normalizer"]["count"] == state["normalizer"]["count"] == 2 * 512
+    for k, v in state["policy"].items():
+        assert torch.equal(pol["policy"][k], v)
+    # an update can be abandoned too (between minibatches)
+    env = PointMassEnv()
+    ppo = PPO(env.obs_dim, env.act_dim, CFG)
+    col = Collector(env, ppo)
+    assert ppo.update(col.collect(32), should_stop=lambda: True) is None

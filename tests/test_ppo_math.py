@@ -115,3 +115,14 @@ def test_config_presets_and_unknown_keys():
         ppo_config("slow")
     with pytest.raises(ConfigError, match="activation"):
         ppo_config(activation="swish")
+
+
+def test_config_types_are_checked_with_the_key_named():
+    with pytest.raises(ConfigError, match=r"PPOConfig.gamma: expected float"):
+        from_dict(PPOConfig, {"gamma": "0.9"})
+    with pytest.raises(ConfigError, match=r"PPOConfig.epochs: expected int"):
+        from_dict(PPOConfig, {"epochs": True})
+    with pytest.raises(ConfigError, match=r"policy_hidden\[1\]: expected int"):
+        from_dict(PPOConfig, {"policy_hidden": [64, 6.5]})
+    cfg = from_dict(PPOConfig, {"gamma": 1, "max_grad_norm": None, "policy_hidden": [8]})
+    assert cfg.gamma == 1.0 and isinstance(cfg.gamma, float) and cfg.policy_hidden == (8,)

@@ -9,10 +9,10 @@ checkpoint records iteration, samples and training seconds, so a resumed job con
 the same numbering and counts, with optimizer, normalizer and RNG state restored.
 
 Stopping:
-  - SIGTERM/SIGINT: the iteration in flight is aborted if it is still collecting (its
-    samples are dropped, the checkpoint on disk is the last completed iteration) or
-    finished if it is already updating; then policy.pt is written, status `cancelled`,
-    and the function returns normally (the worker exits 0).
+  - SIGTERM/SIGINT: the iteration in flight is abandoned at the next env step or
+    minibatch (its samples are dropped; the checkpoint on disk, written after every
+    iteration, is the one a resume continues from); policy.pt is written from that
+    checkpoint, status `cancelled`, and the function returns normally (worker exits 0).
   - SIGKILL / power loss: nothing to do here; the last checkpoint is at most one
     iteration old; `resume=True` drops progress lines newer than it and carries on.
   - an exception: status `failed` with the message (and traceback), then re-raised.
@@ -52,7 +52,7 @@ class TrainResult:
 
 def _fingerprint(ppo_config, job_config):
     ppo = {k: v for k, v in to_dict(ppo_config).items() if k not in HASH_EXCLUDE}
-    return {"ppo": ppo, "job": job_config or {}}
+    return {"ppo": ppo, "job": to_dict(job_config or {})}
 
 
 def _diff(a, b, prefix=""):
@@ -67,6 +67,21 @@ def _diff(a, b, prefix=""):
     return keys
 
 
+def _load_compatible(job_dir, cfg_hash, fingerprint):
+    """The checkpoint to resume from (None if there is none yet); ConfigError if it was
+    written with other settings, naming the keys that differ."""
+    if not has_checkpoint(job_dir):
+        return None
+    saved = load_checkpoint(job_dir)
+    meta = saved[0]
+    if meta["config_hash"] != cfg_hash:
+        changed = _diff(meta.get("fingerprint", {}), fingerprint)
+        raise ConfigError(
+            f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
+            f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
+    return saved
+
+
 def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
                  job_config=None, on_iteration=None, stop_flag=None):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
@@ -76,17 +91,19 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     budget:      Budget(samples=..., minutes=..., iterations=...).
     job_dir:     directory (created if missing); must not hold a checkpoint unless resume.
     resume:      continue from job_dir/checkpoint.pt.
-    job_config:  JSON-able dict of the rest of the job's settings (env, reward, clip; not the
-                 budget): stored in the checkpoint and compared on resume.
+    job_config:  the rest of the job's settings (env, reward, clip; not the budget), a dict
+                 or dataclass of JSON-able values: stored in the checkpoint, compared on resume.
     on_iteration: optional callback(record) after each iteration (e.g. print in headless mode).
     stop_flag:   optional StopFlag-like object (is_set()) to stop from another thread.
     """
     job_dir = pathlib.Path(job_dir)
     job_dir.mkdir(parents=True, exist_ok=True)
-    if not resume and has_checkpoint(job_dir):
-        raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
     fingerprint = _fingerprint(ppo_config, job_config)
     cfg_hash = config_hash(fingerprint)
+    # Refusals come before status.json is touched: a mistaken call leaves the job as it was.
+    saved = _load_compatible(job_dir, cfg_hash, fingerprint) if resume else None
+    if not resume and has_checkpoint(job_dir):
+        raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
     env = None
     with StopFlag() as signal_flag:
         stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set
@@ -95,19 +112,14 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
             env = env_factory()
             ppo = PPO(env.obs_dim, env.act_dim, ppo_config)
             collector = Collector(env, ppo)
-            if resume and has_checkpoint(job_dir):
-                meta, ppo_state, env_state = load_checkpoint(job_dir)
-                if meta["config_hash"] != cfg_hash:
-                    changed = _diff(meta.get("fingerprint", {}), fingerprint)
-                    raise ConfigError(
-                        f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
-                        f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
+            if saved is not None:
+                meta, ppo_state, env_state = saved
                 ppo.load_state_dict(ppo_state)
                 if hasattr(env, "load_state_dict"):
                     env.load_state_dict(env_state)
                 iteration, samples, elapsed = meta["iteration"], meta["samples"], meta["elapsed_s"]
                 truncate_progress(job_dir, iteration)
-                collector.reset(seed=None)
+                collector.reset(seed=None)  # new episodes, the env's RNG stream continues
             else:
                 iteration, samples, elapsed = 0, 0, 0.0
                 clear_progress(job_dir)
@@ -122,14 +134,19 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
             if iteration == 0:
                 save_checkpoint(job_dir, ppo, env, meta_now())  # so a resume always has a start
             T = ppo.rollout_length(env.num_envs)
+            aborted = False
             session_start, base_elapsed = time.monotonic(), elapsed
             while not budget.reached(iteration, samples, elapsed) and not stop():
                 t0 = time.monotonic()
                 rollout = collector.collect(T, should_stop=stop)
                 if rollout is None:
-                    break  # stopped mid-collection: drop it, the checkpoint is the last iteration
+                    aborted = True
+                    break
                 t1 = time.monotonic()
-                losses = ppo.update(rollout)
+                losses = ppo.update(rollout, should_stop=stop)
+                if losses is None:
+                    aborted = True
+                    break
                 t2 = time.monotonic()
                 iteration += 1
                 samples += rollout.num_samples
@@ -143,6 +160,11 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                 st.write_status(job_dir, st.RUNNING, iteration=iteration, samples=samples)
                 if on_iteration is not None:
                     on_iteration(record)
+            if aborted:
+                # Stopped inside an iteration: its samples are dropped and the in-memory state
+                # (normalizer, maybe a part-done update) is newer than the checkpoint. The
+                # final policy must match the checkpoint a resume continues from.
+                ppo.load_state_dict(load_checkpoint(job_dir)[1])
             final = st.CANCELLED if stop() and not budget.reached(iteration, samples, elapsed) else st.DONE
             save_policy(job_dir, ppo, {"iteration": iteration, "samples": samples, "config_hash": cfg_hash})
             st.write_status(job_dir, final, iteration=iteration, samples=samples,

@@ -16,7 +16,8 @@ class PPOConfig:
     seed: int = 0
     """Seeds torch (network init, action noise), numpy (minibatch order) and env resets."""
     num_threads: int = 1
-    """torch.set_num_threads; does not change results' meaning, excluded from the config hash."""
+    """torch.set_num_threads. Excluded from the config hash (a job may resume elsewhere), but
+    bit-for-bit reproducibility needs the same count (float reductions change order)."""
     gamma: float = 0.95
     """Discount factor."""
     gae_lambda: float = 0.95
@@ -97,7 +98,9 @@ PRESETS = {
         "policy_lr": 3e-4,
         "value_lr": 1e-3,
         "max_grad_norm": 1.0,  # higher lr: clipping now matters, keep steps bounded
-        "num_threads": 2,
+        # num_threads stays 1: on 2 cores shared with the simulator (and other jobs), two
+        # torch threads measured 4-15x *slower* per update than one under load (spinning
+        # threads oversubscribe the cores), and ~1.3x faster only on an idle machine.
     },
 }
 

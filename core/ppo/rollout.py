@@ -93,6 +93,12 @@ class Collector:
             actions, logp, values = agent.act(obs_n)
             next_obs, reward, done, info = env.step(actions)
             reward = np.asarray(reward, dtype=np.float64)
+            if not (np.isfinite(reward).all() and np.isfinite(next_obs).all()):
+                # One NaN would poison the normalizer and the networks, and then every later
+                # checkpoint: fail loudly instead. Unstable simulations are the env's to end.
+                raise FloatingPointError(
+                    "the environment returned a non-finite reward or observation; it must end "
+                    "unstable episodes itself (and report them in info['unstable'])")
             truncated = np.asarray(info.get("truncated", np.zeros(n, bool)), dtype=bool)
             done = np.asarray(done, dtype=bool) | truncated
             buf["obs"][t], buf["actions"][t], buf["logp"][t], buf["values"][t] = obs_n, actions, logp, values

@@ -65,10 +65,12 @@ class PPO:
 
     # --- learning ---------------------------------------------------------------------------
 
-    def update(self, rollout):
+    def update(self, rollout, should_stop=None):
         """One PPO update on a Rollout: GAE, then `epochs` passes of shuffled minibatches.
 
-        Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac.
+        Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac;
+        or None when should_stop() turned true between minibatches (the networks are then
+        part-updated: the caller must not save them, but reload its last checkpoint).
         """
         cfg = self.config
         adv, ret = gae(rollout.rewards, rollout.values, rollout.dones, rollout.truncated,
@@ -87,6 +89,8 @@ class PPO:
         steps = 0
         for _ in range(cfg.epochs):
             for idx in np.array_split(self.rng.permutation(n), n_mb):
+                if should_stop is not None and should_stop():
+                    return None  # paper-size updates take ~10-60 s on 2 cores: stop promptly
                 idx = torch.from_numpy(idx)
                 logp = self.policy.log_prob(obs[idx], actions[idx])
                 pl, info = clipped_surrogate(logp, old_logp[idx], adv[idx], cfg.clip)
