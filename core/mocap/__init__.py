@@ -31,7 +31,7 @@ def load(path, asf=None, up_axis="auto", units="auto", fps=None):
 
     up_axis: 'auto' (detected from the posed skeleton), 'y' or 'z'.
     units: 'auto' (BVH: detected from the skeleton's height; ASF: its declared :units),
-        one of UNITS_M ('m', 'cm', 'mm', 'inch', 'cmu') or metres per file unit.
+        one of UNITS_M ('m', 'dm', 'cm', 'mm', 'inch', 'cmu') or metres per file unit.
     fps: frame rate of an AMC (they do not store it; CMU's are 120 Hz). Ignored for BVH.
     An AMC can be played on the skeleton of another subject with the same bone set.
     Raises MocapFormatError (file, line, problem) for anything it cannot read.

@@ -23,6 +23,7 @@ CHANNELS = {
     "xrotation": ("r", 0), "yrotation": ("r", 1), "zrotation": ("r", 2),
 }
 KEYWORDS = ("joint", "end", "}", "{", "offset", "channels", "root", "motion")
+_NOT_IN_NAMES = ("joint", "}", "offset", "channels", "root", "motion")
 _TOKEN = re.compile(r"\{|\}|[^\s{}]+")
 
 
@@ -132,7 +133,7 @@ def _read_name(tok):
     """A joint name: the tokens up to '{' (names may contain spaces or colons)."""
     line, parts = tok.line(), []
     while tok.peek() not in (None, "{"):
-        if parts and tok.peek().lower() in KEYWORDS:
+        if parts and tok.peek().lower() in _NOT_IN_NAMES:
             break  # a missing '{': let _parse_joint report it at this token
         parts.append(tok.next("a joint name"))
     if not parts:
@@ -218,24 +219,24 @@ def _read_rows(path, lines, frames, nchan):
             raise MocapFormatError(path, f"Frames: {frames} declared but only {len(rows)} data rows", last_line)
         rows = rows[:frames]
         values = [t for _, r in rows for t in r]
-        row_line = [n for n, _ in rows for _ in range(nchan)]
+        line_of = lambda k: rows[k // nchan][0]  # noqa: E731 (only needed for an error)
     else:
-        row_line = [n for n, r in rows for _ in r]
         values = [t for _, r in rows for t in r]
         if len(values) < frames * nchan:
             raise MocapFormatError(path, f"Frames: {frames} declared with {nchan} channels needs {frames * nchan} values, "
                                          f"the file has {len(values)}", last_line)
-        values, row_line = values[:frames * nchan], row_line[:frames * nchan]
+        values = values[:frames * nchan]
+        line_of = [n for n, r in rows for _ in r].__getitem__
     try:
         data = np.array(values, dtype=float)
     except ValueError:
         for k, t in enumerate(values):
-            parse_float(path, row_line[k], t, f"value (channel {k % nchan + 1})")
+            parse_float(path, line_of(k), t, f"value (channel {k % nchan + 1})")
         raise
     bad = np.flatnonzero(~np.isfinite(data))
     if bad.size:
         k = bad[0]
-        raise MocapFormatError(path, f"value {values[k]!r} is not a finite number (channel {k % nchan + 1})", row_line[k])
+        raise MocapFormatError(path, f"value {values[k]!r} is not a finite number (channel {k % nchan + 1})", line_of(k))
     return data.reshape(frames, nchan)
 
 
