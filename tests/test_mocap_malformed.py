@@ -284,6 +284,8 @@ def _amc_cases():
         "nan": (t.replace("ltibia 2", "ltibia nan"), ltibia2, ["nan"]),
         "inf": (t.replace("ltibia 2", "ltibia -inf"), ltibia2, ["inf"]),
         "text_value": (t.replace("ltibia 2", "ltibia two"), ltibia2, ["two"]),
+        "frame_number_gap": (t.replace("\n3\n", "\n4\n"), _line_eq(t, "3"), ["frame 4 follows frame 2"]),
+        "frame_number_repeat": (t.replace("\n3\n", "\n2\n"), _line_eq(t, "3"), ["frame 2 follows frame 2"]),
         "values_before_frame": ("root 0 0 0 0 0 0\n" + t, 1, ["frame"]),
         "no_frames": (":FULLY-SPECIFIED\n:DEGREES\n", None, ["no frames"]),
         "frame_without_values": (":FULLY-SPECIFIED\n:DEGREES\n1\n2\n", 3, ["no bone values"]),
@@ -351,6 +353,7 @@ def _asf_cases():
         "bone_defined_twice": (t.replace("name rtibia", "name ltibia"), _line_of(t, "name rtibia") - 2, ["twice"]),
         "bone_without_name": (t.replace("     name head\n", ""), _line_of(t, "name head") - 2, ["name"]),
         "text_before_sections": ("hello\n" + t, 1, ["hello"]),
+        "section_twice": (t + ":bonedata\n", len(t.splitlines()) + 1, ["twice"]),
     }
 
 

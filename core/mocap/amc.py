@@ -32,7 +32,11 @@ def parse_amc(path, asf, fps=CMU_FPS):
                 unit = "rad"
             continue
         if len(words) == 1 and head.isdigit():
-            current = {"number": int(head), "line": n, "bones": {}}
+            number = int(head)
+            if current is not None and number != current["number"] + 1:
+                # A gap or a repeat would silently shift the timing of everything after it.
+                raise MocapFormatError(path, f"frame {number} follows frame {current['number']}: frames must count up by one", n)
+            current = {"number": number, "line": n, "bones": {}}
             frames.append(current)
             continue
         if current is None:

@@ -53,6 +53,8 @@ def _sections(path, text):
             key, *rest = line.split(None, 1)
             rest = rest[0] if rest else ""
             current = key.lower()
+            if current in sections:
+                raise MocapFormatError(path, f"section {key} appears twice", n)
             sections[current] = []
             if rest.strip():
                 sections[current].append((n, rest.strip()))
