@@ -1,0 +1,114 @@
+"""`python -m core train (CONFIG.json | --clip FILE [--asf ASF]) --job-dir DIR [options] [--resume]`."""
+import json
+import os
+import sys
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("train", help="train an RFC imitation policy in a job directory",
+                              description="Train a physics policy that imitates a clip (PPO, residual forces). "
+                                          "SIGTERM saves a checkpoint and exits 0; --resume continues.")
+    p.add_argument("config", nargs="?", help="job config JSON (see core/training.py); flags override it")
+    p.add_argument("--clip", help="motion file (.bvh, .amc, exported .npz) when no CONFIG is given")
+    p.add_argument("--asf", help="ASF skeleton of an .amc")
+    p.add_argument("--mode", choices=("off", "implicit", "explicit"), help="residual forces (default implicit)")
+    p.add_argument("--explicit-bodies", help="comma-separated bodies for explicit residual forces")
+    p.add_argument("--samples", type=int, help="budget in environment steps")
+    p.add_argument("--minutes", type=float, help="budget in minutes of training")
+    p.add_argument("--iterations", type=int, help="budget in PPO iterations")
+    p.add_argument("--preset", choices=("fast", "paper"), help="PPO preset (default fast)")
+    p.add_argument("--reward", choices=("ballet", "acrobatics"), help="reward preset (default ballet)")
+    p.add_argument("--envs", type=int, help="environments stepped together")
+    p.add_argument("--threads", type=int, help="threads stepping the simulation")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--job-dir", required=True, help="where the config, progress, checkpoints and policy go")
+    p.add_argument("--resume", action="store_true", help="continue the job in --job-dir from its last checkpoint")
+    p.add_argument("--print-config", action="store_true", help="print the fully resolved config and exit")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stdout")
+
+
+def raw_config(args):
+    """The config dict from CONFIG, the job's saved config on --resume, and the flags on top."""
+    from ..cli import CommandError
+
+    saved = os.path.join(args.job_dir, "config.json")
+    base = None
+    if args.config:
+        with open(args.config) as f:
+            try:
+                raw = json.load(f)
+            except json.JSONDecodeError as e:
+                raise CommandError(f"{args.config}, line {e.lineno}: not valid JSON ({e.msg})") from None
+        base = os.path.dirname(os.path.abspath(args.config))
+    elif args.resume and os.path.exists(saved) and not args.clip:
+        with open(saved) as f:
+            raw = json.load(f)
+    elif args.clip:
+        raw = {"clip": args.clip}
+    else:
+        raise CommandError("give a CONFIG.json or --clip FILE (or --resume in an existing job)")
+    raw = dict(raw)
+    if args.clip:
+        raw["clip"] = os.path.abspath(args.clip)
+    if args.asf:
+        raw["asf"] = os.path.abspath(args.asf)
+    if base:
+        for k in ("clip", "asf"):
+            if raw.get(k):
+                raw[k] = os.path.abspath(os.path.join(base, raw[k]))
+    env = dict(raw.get("env") or {})
+    if args.mode:
+        env["residual_mode"] = args.mode
+    if args.explicit_bodies:
+        env["explicit_bodies"] = [b.strip() for b in args.explicit_bodies.split(",") if b.strip()]
+    if args.envs:
+        env["num_envs"] = args.envs
+    if args.threads:
+        env["num_threads"] = args.threads
+    raw["env"] = env
+    budget = {k: v for k, v in (("samples", args.samples), ("minutes", args.minutes), ("iterations", args.iterations)) if v}
+    if budget:
+        raw["budget"] = budget
+    if args.preset:
+        raw["ppo_preset"] = args.preset
+    if args.reward:
+        raw["reward_preset"] = args.reward
+    if args.seed is not None:
+        raw["seed"] = args.seed
+        raw["ppo"] = {**(raw.get("ppo") or {}), "seed": args.seed}
+    return raw
+
+
+def run(args):
+    from ..jobs import run_training
+    from ..training import build_problem, make_env, resolve
+
+    job = resolve(raw_config(args))
+    if args.print_config:
+        print(json.dumps(job.to_dict(), indent=2))
+        return 0
+    clip, hum, ref = build_problem(job)  # every input checked before the job dir is touched
+    os.makedirs(args.job_dir, exist_ok=True)
+    write_job_files(args.job_dir, job, hum, ref)
+
+    def on_iteration(rec):
+        if not args.quiet:
+            print(f"iter {rec['iteration']:4d}  samples {rec['samples']:8d}  return {rec.get('imitation_return') or 0:.3f}  "
+                  f"len {rec.get('episode_len') or 0:6.1f}  {rec.get('steps_per_s') or 0:7.0f} steps/s  "
+                  f"eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
+
+    result = run_training(lambda: make_env(job, hum, ref), job.ppo, job.budget, args.job_dir, resume=args.resume,
+                          job_config=job.identity(), on_iteration=on_iteration)
+    if not args.quiet:
+        print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
+    return 0
+
+
+def write_job_files(job_dir, job, hum, ref):
+    """config.json, humanoid.xml and reference.npz, each written atomically."""
+    from ..jobs.files import atomic_write, write_json
+
+    write_json(os.path.join(job_dir, "config.json"), job.to_dict())
+    xml = hum.to_xml()
+    atomic_write(os.path.join(job_dir, "humanoid.xml"), lambda f: f.write(xml), mode="w")
+    atomic_write(os.path.join(job_dir, "reference.npz"), ref.save)

@@ -1,0 +1,96 @@
+"""Settings of the imitation environment and its reward (presets from the paper, DESIGN.md)."""
+import dataclasses
+
+from ..config_util import ConfigError, from_dict
+
+RESIDUAL_MODES = ("off", "implicit", "explicit")
+
+
+@dataclasses.dataclass
+class RewardConfig:
+    """Weights and kernel sharpness of the imitation reward terms (Sec. 3, public RFC config)."""
+
+    w_pose: float = 0.5
+    """Weight of the per-body orientation term."""
+    w_vel: float = 0.0
+    """Weight of the joint angular velocity term."""
+    w_ee: float = 0.3
+    """Weight of the root-relative end-effector (feet, hands, head) term."""
+    w_root: float = 0.05
+    """Weight of the root height and orientation term."""
+    w_root_vel: float = 0.1
+    """Weight of the root linear and angular velocity term."""
+    w_com: float = 0.0
+    """Weight of the centre-of-mass term."""
+    w_residual: float = 0.05
+    """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
+    k_pose: float = 2.0
+    """exp(-k * sum of squared quaternion-difference angles, rad^2)."""
+    k_vel: float = 0.005
+    """exp(-k * squared joint velocity error, (rad/s)^2)."""
+    k_ee: float = 20.0
+    """exp(-k * sum of squared end-effector errors, m^2)."""
+    k_root: float = 300.0
+    """exp(-k * (height error^2 + 0.1 * orientation angle^2))."""
+    k_root_vel: float = 1.0
+    """exp(-k * (linear velocity error^2 + 0.1 * angular velocity error^2))."""
+    k_com: float = 100.0
+    """exp(-k * squared centre-of-mass error, m^2)."""
+    k_residual: float = 1.0
+    """exp(-k * squared residual action (force in units of the scale, contact point in m))."""
+
+
+REWARD_PRESETS = {
+    "ballet": {},
+    "acrobatics": dict(w_pose=0.3, w_vel=0.1, w_ee=0.45, w_root=0.0, w_root_vel=0.0, w_com=0.1, w_residual=0.05,
+                       k_vel=0.005, k_ee=5.0, k_com=100.0),
+}
+
+
+def reward_config(preset="ballet", **overrides):
+    """A reward preset with overrides; unknown preset or keys raise ConfigError."""
+    if preset not in REWARD_PRESETS:
+        raise ConfigError(f"unknown reward preset {preset!r}; choose one of {', '.join(REWARD_PRESETS)}")
+    return from_dict(RewardConfig, {**REWARD_PRESETS[preset], **overrides}, "reward")
+
+
+@dataclasses.dataclass
+class EnvConfig:
+    """The motion-imitation environment."""
+
+    num_envs: int = 16
+    """Environments stepped together."""
+    num_threads: int = 2
+    """Threads stepping MuJoCo (mj_step releases the GIL)."""
+    residual_mode: str = "implicit"
+    """'off' (DeepMimic baseline), 'implicit' (6-D root wrench, Eq. 4-5), 'explicit' (per-body forces, Eq. 2-3)."""
+    residual_scale: float = 100.0
+    """Newtons (and N m) per unit of residual action (the paper: 100)."""
+    explicit_bodies: tuple = ()
+    """Bodies that get an explicit residual force; empty = the pelvis and both feet."""
+    contact_range_m: float = 0.3
+    """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
+    action_base: str = "reference"
+    """PD targets = base + scale * action; 'reference': base is the reference pose of the next
+    frame (a residual policy, learns much faster on small budgets); 'fixed': the middle of the
+    clip's range of each joint, as in the paper's Sec. 3."""
+    action_scale: float = 0.5
+    """Radians of PD target per unit of action (with 'fixed' base: half the joint's clip range at least)."""
+    policy_fps: float = 30.0
+    """Control rate; the simulation substeps timestep * policy_fps times per action."""
+    init_noise: float = 0.02
+    """Std of the Gaussian noise on joint angles (rad) and velocities at episode start."""
+    fall_margin_m: float = 0.1
+    """A fall: the root drops below the clip's lowest root height minus this."""
+    max_episode_frames: int = 0
+    """Truncate episodes after this many policy steps (0: at the end of the clip)."""
+    max_qacc: float = 1e6
+    """An acceleration above this (or any NaN) counts as a simulation blow-up and ends the episode."""
+
+    def __post_init__(self):
+        if self.residual_mode not in RESIDUAL_MODES:
+            raise ConfigError(f"env.residual_mode {self.residual_mode!r}: choose one of {', '.join(RESIDUAL_MODES)}")
+        if self.action_base not in ("reference", "fixed"):
+            raise ConfigError(f"env.action_base {self.action_base!r}: choose 'reference' or 'fixed'")
+        if self.num_envs < 1 or self.num_threads < 1:
+            raise ConfigError("env.num_envs and env.num_threads must be >= 1")

@@ -1,0 +1,237 @@
+"""Motion imitation (Sec. 3) with residual forces (Sec. 4), N humanoids stepped together.
+
+Observation (per env, heading-invariant): root height (1), root orientation without its
+yaw (4), hinge angles (H), root linear velocity in the heading frame (3), root angular
+velocity in the root frame (3), hinge velocities (H), phase in the clip (1).
+Action: H PD-target values (target = base + action_scale * a) then the residual-force
+values of the mode (0, 6 or 6 M). PD runs inside MuJoCo (position actuators,
+implicitfast); one mj_step(model, data, nstep=15) per action at 30 Hz.
+"""
+from concurrent.futures import ThreadPoolExecutor
+
+import mujoco
+import numpy as np
+
+from ..reference import lowest_geom_z
+from ..rotations import quat_conj, quat_mul
+from . import rewards as R
+from .config import EnvConfig, RewardConfig
+from .frames import heading_quat, inverse_rotate
+from .residual import ResidualForces
+
+DEFAULT_EXPLICIT_ROLES = ("pelvis", "foot")
+BADQACC = mujoco.mjtWarning.mjWARN_BADQACC
+
+
+class ImitationEnv:
+    """Batched imitation environment implementing the VecEnv protocol of core.ppo.rollout."""
+
+    def __init__(self, humanoid, reference, config=None, reward=None, seed=0):
+        self.config = config or EnvConfig()
+        self.reward_config = reward or RewardConfig()
+        cfg = self.config
+        self.humanoid, self.ref = humanoid, reference
+        self.model = humanoid.model
+        m = self.model
+        self.num_envs = cfg.num_envs
+        self.datas = [mujoco.MjData(m) for _ in range(self.num_envs)]
+        self.substeps = max(1, int(round(1.0 / (m.opt.timestep * cfg.policy_fps))))
+        if abs(reference.fps - cfg.policy_fps) > 1e-6:
+            raise ValueError(f"reference is at {reference.fps} Hz but the policy runs at {cfg.policy_fps} Hz")
+        self.nh = m.nu
+        self.body_ids = humanoid.body_ids
+        self.parents = np.array([p.parent for p in humanoid.plan])
+        self.ee = np.array(humanoid.end_effectors)
+        self.residual = ResidualForces(cfg.residual_mode, cfg.residual_scale, self._explicit_bodies(), cfg.contact_range_m)
+        self.act_dim = self.nh + self.residual.dim
+        self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1
+        self.frames = reference.frames if not cfg.max_episode_frames else min(reference.frames, cfg.max_episode_frames + 1)
+        if reference.frames < 3:
+            raise ValueError(f"the clip has {reference.frames} frames at {reference.fps:g} Hz: too short to imitate")
+        self._prepare_reference()
+        self.rng = np.random.default_rng(seed)
+        self.t = np.zeros(self.num_envs, dtype=int)
+        self.start = np.zeros(self.num_envs, dtype=int)
+        self.pool = ThreadPoolExecutor(cfg.num_threads) if cfg.num_threads > 1 and self.num_envs > 1 else None
+        self.chunks = np.array_split(np.arange(self.num_envs), min(cfg.num_threads, self.num_envs))
+        self.unstable_total = 0
+
+    # ---- setup -------------------------------------------------------------------------
+    def _explicit_bodies(self):
+        plan = self.humanoid.plan
+        names = self.config.explicit_bodies or [p.name for p in plan if p.role in DEFAULT_EXPLICIT_ROLES]
+        known = {p.name: i for i, p in enumerate(plan)}
+        bad = [n for n in names if n not in known]
+        if bad:
+            raise ValueError(f"explicit_bodies: unknown body {bad[0]!r}; bodies are {', '.join(known)}")
+        self.explicit_plan_index = np.array([known[n] for n in names], dtype=int)
+        return self.body_ids[self.explicit_plan_index] if self.config.residual_mode == "explicit" else []
+
+    def _prepare_reference(self):
+        ref = self.ref
+        self.ref_local = R.local_quats(ref.body_quat, self.parents)
+        root_q = ref.qpos[:, 3:7]
+        head = heading_quat(root_q)
+        self.ref_ee_rel = inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3])
+        self.ref_lin_vel = inverse_rotate(head, ref.qvel[:, 0:3])
+        self.ref_ang_vel = ref.qvel[:, 3:6]
+        if self.config.action_base == "fixed":
+            lo, hi = ref.qpos[:, 7:].min(axis=0), ref.qpos[:, 7:].max(axis=0)
+            self.fixed_base = (lo + hi) / 2
+            self.fixed_scale = np.maximum((hi - lo) / 2 + 0.2, self.config.action_scale)
+
+    # ---- VecEnv protocol ---------------------------------------------------------------
+    def reset(self, seed=None):
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        for i in range(self.num_envs):
+            self._reset_one(i, self.rng.integers(0, self.frames - 2))
+        return self._observe(self._gather())
+
+    def reset_at(self, i, frame, noise=True):
+        """Put env i at reference frame `frame` (with or without the start noise)."""
+        self._reset_one(i, frame, noise)
+
+    def _reset_one(self, i, frame, noise=True):
+        d, ref = self.datas[i], self.ref
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = ref.qpos[frame]
+        d.qvel[:] = ref.qvel[frame]
+        if noise and self.config.init_noise > 0:
+            d.qpos[7:] += self.rng.normal(0, self.config.init_noise, self.nh)
+            d.qvel[:] += self.rng.normal(0, self.config.init_noise, self.model.nv)
+        d.ctrl[:] = ref.qpos[frame, 7:]
+        # Mocap feet often dip into the floor: start above it, or contacts explode.
+        mujoco.mj_kinematics(self.model, d)
+        low = lowest_geom_z(self.model, d)
+        if low < 0:
+            d.qpos[2] -= low
+        mujoco.mj_forward(self.model, d)
+        self.t[i] = self.start[i] = frame
+
+    def state_dict(self):
+        return {"rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state):
+        if state and "rng" in state:
+            self.rng.bit_generator.state = state["rng"]
+
+    def step(self, actions):
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, self.act_dim):
+            raise ValueError(f"actions must have shape {(self.num_envs, self.act_dim)}, got {actions.shape}")
+        actions = np.nan_to_num(actions, nan=0.0, posinf=0.0, neginf=0.0)
+        pd_a, res_a = actions[:, :self.nh], actions[:, self.nh:]
+        nxt = np.minimum(self.t + 1, self.ref.frames - 1)
+        if self.config.action_base == "reference":
+            targets = self.ref.qpos[nxt, 7:] + self.config.action_scale * pd_a
+        else:
+            targets = self.fixed_base + self.fixed_scale * pd_a
+        before = self._gather(bodies_only=True)
+        wrench = self._residual_wrench(res_a, before)
+        blown = self._physics(targets, wrench)
+        self.t = nxt
+        state = self._gather()
+        reward, imitation, terms = self._reward(state, res_a)
+        unstable = blown | ~np.isfinite(state["qpos"]).all(axis=1) | ~np.isfinite(state["qvel"]).all(axis=1) | (state["qacc"] > self.config.max_qacc)
+        fell = state["qpos"][:, 2] < self.ref.lowest_root_z - self.config.fall_margin_m
+        end = self.t >= self.frames - 1
+        done = unstable | fell | end
+        truncated = end & ~unstable & ~fell
+        reward = np.where(unstable, 0.0, reward)
+        imitation = np.where(unstable, 0.0, imitation)
+        obs = self._observe(state)
+        obs[unstable] = 0.0
+        info = {"terms": terms, "imitation_reward": imitation, "truncated": truncated, "unstable": unstable,
+                "residual_force": np.linalg.norm(wrench["force"], axis=2).sum(axis=1), "terminal_obs": obs.copy(),
+                "fell": fell}
+        self.unstable_total += int(unstable.sum())
+        if done.any():
+            for i in np.flatnonzero(done):
+                self._reset_one(i, self.rng.integers(0, self.frames - 2))
+            fresh = self._gather()
+            obs[done] = self._observe(fresh)[done]
+        return obs.astype(np.float32), reward, done, info
+
+    # ---- internals ---------------------------------------------------------------------
+    def _residual_wrench(self, res_a, state):
+        idx = self.explicit_plan_index if self.config.residual_mode == "explicit" else np.array([0])
+        return self.residual.wrenches(res_a, state["qpos"][:, 3:7], state["xpos"][:, idx], state["xmat"][:, idx],
+                                      state["xipos"][:, idx])
+
+    def _physics(self, targets, wrench):
+        m, n = self.model, self.substeps
+        qfrc, xfrc = wrench.get("qfrc_root"), wrench.get("xfrc")
+        bodies = self.residual.body_ids
+        blown = np.zeros(self.num_envs, dtype=bool)
+
+        def run(chunk):
+            for i in chunk:
+                d = self.datas[i]
+                d.ctrl[:] = targets[i]
+                if qfrc is not None:
+                    d.qfrc_applied[0:6] = qfrc[i]
+                if xfrc is not None:
+                    d.xfrc_applied[bodies] = xfrc[i]
+                before = d.warning[BADQACC].number
+                mujoco.mj_step(m, d, nstep=n)
+                # MuJoCo resets a blown-up simulation itself (and warns): count it as unstable.
+                blown[i] = d.warning[BADQACC].number != before
+                # mj_step leaves positions of the last substep's start: bring them up to date.
+                mujoco.mj_kinematics(m, d)
+                mujoco.mj_comPos(m, d)
+
+        if self.pool is None:
+            run(range(self.num_envs))
+        else:
+            list(self.pool.map(run, self.chunks))
+        return blown
+
+    def _gather(self, bodies_only=False):
+        ids, ds = self.body_ids, self.datas
+        out = {"qpos": np.array([d.qpos for d in ds]), "xpos": np.array([d.xpos[ids] for d in ds]),
+               "xmat": np.array([d.xmat[ids] for d in ds]).reshape(self.num_envs, -1, 3, 3),
+               "xipos": np.array([d.xipos[ids] for d in ds])}
+        if bodies_only:
+            return out
+        out["qvel"] = np.array([d.qvel for d in ds])
+        out["xquat"] = np.array([d.xquat[ids] for d in ds])
+        out["com"] = np.array([d.subtree_com[ids[0]] for d in ds])
+        out["qacc"] = np.array([np.abs(d.qacc).max() for d in ds])
+        return out
+
+    def _observe(self, s):
+        qpos, qvel = s["qpos"], s["qvel"]
+        root_q = qpos[:, 3:7]
+        head = heading_quat(root_q)
+        dehead = quat_mul(quat_conj(head), root_q)
+        lin = inverse_rotate(head, qvel[:, 0:3])
+        phase = ((self.t - 0) / max(self.ref.frames - 1, 1))[:, None]
+        return np.concatenate([qpos[:, 2:3], dehead, qpos[:, 7:], lin, qvel[:, 3:6], qvel[:, 6:], phase], axis=1)
+
+    def _reward(self, s, res_a):
+        """(total (N,), imitation without the residual term (N,), {term: (N,)})."""
+        rc, t = self.reward_config, self.t
+        qpos, qvel = s["qpos"], s["qvel"]
+        root_q = qpos[:, 3:7]
+        head = heading_quat(root_q)
+        sim_local = R.local_quats(s["xquat"], self.parents)
+        sim_ee = inverse_rotate(head[:, None], s["xpos"][:, self.ee] - qpos[:, None, :3])
+        terms = {
+            "pose": R.pose_term(sim_local, self.ref_local[t], rc.k_pose),
+            "vel": R.velocity_term(qvel[:, 6:], self.ref.qvel[t, 6:], rc.k_vel),
+            "ee": R.end_effector_term(sim_ee, self.ref_ee_rel[t], rc.k_ee),
+            "root": R.root_term(qpos[:, 2], self.ref.qpos[t, 2], root_q, self.ref.qpos[t, 3:7], rc.k_root),
+            "root_vel": R.root_velocity_term(inverse_rotate(head, qvel[:, 0:3]), self.ref_lin_vel[t], qvel[:, 3:6],
+                                             self.ref_ang_vel[t], rc.k_root_vel),
+            "com": R.com_term(s["com"], self.ref.com[t], rc.k_com),
+        }
+        weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
+                   "com": rc.w_com}
+        imitation = R.combine(terms, weights)
+        if self.config.residual_mode != "off":
+            terms["residual"] = R.residual_term(self.residual.regularized(res_a), rc.k_residual)
+            total = R.combine(terms, {**weights, "residual": rc.w_residual})
+        else:
+            total = imitation
+        return total, imitation, terms

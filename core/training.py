@@ -1,0 +1,128 @@
+"""A training job's config, resolved and checked, and what it builds: clip -> humanoid ->
+reference -> environments.
+
+The JSON config of a job (every key optional except `clip`; unknown keys are errors):
+    {"clip": "05_06.amc", "asf": "08.asf", "up_axis": "auto", "units": "auto", "fps": null,
+     "humanoid": {HumanoidConfig fields}, "env": {EnvConfig fields},
+     "reward_preset": "ballet", "reward": {RewardConfig overrides},
+     "ppo_preset": "fast", "ppo": {PPOConfig overrides},
+     "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0}
+"""
+import dataclasses
+import json
+import os
+
+from .config_util import ConfigError, from_dict, to_dict
+from .envs.config import EnvConfig, reward_config
+from .humanoid import HumanoidConfig
+from .jobs import Budget
+from .ppo.config import ppo_config
+
+TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward_preset", "reward",
+            "ppo_preset", "ppo", "budget", "seed"}
+DEFAULT_BUDGET = {"minutes": 10.0}
+MIN_FRAMES = 10
+"""Shortest clip (at 30 Hz) worth training on: a third of a second."""
+
+
+@dataclasses.dataclass
+class Job:
+    """A fully resolved job config."""
+
+    clip: str
+    asf: str
+    up_axis: str
+    units: object
+    fps: object
+    humanoid: HumanoidConfig
+    env: EnvConfig
+    reward_preset: str
+    reward: object
+    ppo_preset: str
+    ppo: object
+    budget: Budget
+    seed: int
+
+    def to_dict(self):
+        """The resolved config as plain JSON (every setting spelled out)."""
+        return {"clip": self.clip, "asf": self.asf, "up_axis": self.up_axis, "units": self.units, "fps": self.fps,
+                "humanoid": to_dict(self.humanoid), "env": to_dict(self.env), "reward_preset": self.reward_preset,
+                "reward": to_dict(self.reward), "ppo_preset": self.ppo_preset, "ppo": to_dict(self.ppo),
+                "budget": to_dict(self.budget), "seed": self.seed}
+
+    def identity(self):
+        """What may not change across a resume (everything but the budget and thread counts)."""
+        d = self.to_dict()
+        d.pop("budget")
+        d["env"].pop("num_threads", None)
+        d.pop("ppo")
+        return d
+
+
+def resolve(raw, base_dir=None):
+    """Job from a config dict; relative clip/asf paths are taken from `base_dir`. Raises ConfigError."""
+    if not isinstance(raw, dict):
+        raise ConfigError("the job config must be a JSON object")
+    unknown = sorted(set(raw) - TOP_KEYS)
+    if unknown:
+        raise ConfigError(f"unknown setting(s) {', '.join(map(repr, unknown))}; known: {', '.join(sorted(TOP_KEYS))}")
+    if not raw.get("clip"):
+        raise ConfigError("the job config needs 'clip': a .bvh, .amc or exported .npz motion")
+
+    def path(p):
+        if p is None:
+            return None
+        return os.path.abspath(os.path.join(base_dir or ".", p))
+
+    seed = raw.get("seed", 0)
+    if not isinstance(seed, int):
+        raise ConfigError(f"seed must be an integer, got {seed!r}")
+    reward = raw.get("reward") or {}
+    ppo = raw.get("ppo") or {}
+    if not isinstance(reward, dict) or not isinstance(ppo, dict):
+        raise ConfigError("'reward' and 'ppo' must be objects of settings")
+    ppo = dict(ppo)
+    ppo.setdefault("seed", seed)
+    return Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
+               units=raw.get("units", "auto"), fps=raw.get("fps"),
+               humanoid=from_dict(HumanoidConfig, raw.get("humanoid") or {}, "humanoid"),
+               env=from_dict(EnvConfig, raw.get("env") or {}, "env"),
+               reward_preset=raw.get("reward_preset", "ballet"),
+               reward=reward_config(raw.get("reward_preset", "ballet"), **reward),
+               ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
+               budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed)
+
+
+def read_config_file(path):
+    """Job from a JSON file (paths relative to the file)."""
+    try:
+        with open(path) as f:
+            raw = json.load(f)
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"{path}, line {e.lineno}: not valid JSON ({e.msg})") from None
+    return resolve(raw, os.path.dirname(os.path.abspath(path)))
+
+
+def build_problem(job):
+    """(clip, humanoid, reference) of a job; bad files raise MocapFormatError, short clips ConfigError."""
+    from .humanoid import build
+    from .mocap import load
+    from .reference import make_reference
+
+    clip = load(job.clip, asf=job.asf, up_axis=job.up_axis, units=job.units, fps=job.fps)
+    hum = build(clip, dataclasses.replace(job.humanoid))
+    if clip.duration_s * job.env.policy_fps < MIN_FRAMES:
+        raise ConfigError(f"{job.clip}: {clip.duration_s:.2f} s is too short to train on "
+                          f"(needs at least {MIN_FRAMES / job.env.policy_fps:.2f} s)")
+    ref = make_reference(clip, hum, job.env.policy_fps)
+    return clip, hum, ref
+
+
+def make_env(job, humanoid, reference, num_envs=None, seed=None, **env_overrides):
+    """The job's ImitationEnv (optionally with other env settings, e.g. one env to evaluate)."""
+    from .envs.imitation import ImitationEnv
+
+    cfg = dataclasses.replace(job.env, **({"num_envs": num_envs} if num_envs else {}), **env_overrides)
+    return ImitationEnv(humanoid, reference, cfg, job.reward, seed=job.seed if seed is None else seed)
