@@ -110,7 +110,9 @@ def hinge_angles(rel, axes, hint=None):
     first = int(np.argmin(np.abs(_wrap(start - (0 if hint is None else hint[0]))).sum(axis=1)))
     sols = sols.copy()
     sols[:, 0] = start[first]
-    return np.unwrap(_continuous(sols), axis=0)
+    angles = np.unwrap(_continuous(sols), axis=0)
+    # Whole turns are free: centre each hinge's trajectory on [-pi, pi] so it meets the joint range.
+    return angles - 2 * np.pi * np.round(angles.mean(axis=0) / (2 * np.pi))
 
 
 def root_quaternions(rot):
@@ -193,7 +195,7 @@ def clip_qpos(clip, humanoid):
     return qpos
 
 
-def _lowest_geom_z(model, data):
+def lowest_geom_z(model, data):
     """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics."""
     low = math.inf
     for g in range(model.ngeom):
@@ -221,7 +223,7 @@ def make_reference(clip, humanoid, fps=POLICY_FPS):
     data = mujoco.MjData(model)
     data.qpos[:] = qpos[0]
     mujoco.mj_kinematics(model, data)
-    shift = -_lowest_geom_z(model, data)
+    shift = -lowest_geom_z(model, data)
     qpos[:, 2] += shift
 
     ids = humanoid.body_ids

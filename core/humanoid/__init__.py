@@ -74,4 +74,31 @@ def build(clip, config=None, **overrides):
             raise TypeError(f"unknown humanoid option {k!r}")
         setattr(config, k, v)
     spec, plan, preset = build_spec(clip, config)
-    return Humanoid(spec=spec, model=spec.compile(), plan=plan, preset=preset, height_m=standing_height(clip))
+    hum = Humanoid(spec=spec, model=spec.compile(), plan=plan, preset=preset, height_m=standing_height(clip))
+    fit_limits_to_clip(hum, clip, np.deg2rad(config.limit_margin_deg))
+    return hum
+
+
+def fit_limits_to_clip(hum, clip, margin):
+    """Widen each hinge's range (and its actuator's ctrlrange) to hold the clip's own angles.
+
+    ASF limits are anatomical guesses that CMU's own takes break (05_06's clavicles and
+    humeri leave them); a reference outside the limits makes the constraint solver fight the
+    PD controller and the simulation blow up.
+    """
+    from ..reference import clip_qpos
+
+    qpos = clip_qpos(clip, hum)
+    changed = False
+    for body, adr in zip(hum.plan, hum.hinge_qpos):
+        for name, a in zip(body.hinge_names, adr):
+            joint = hum.spec.joint(name)
+            lo, hi = float(qpos[:, a].min()) - margin, float(qpos[:, a].max()) + margin
+            rng = np.array(joint.range, dtype=float)
+            new = np.array([min(rng[0], lo), max(rng[1], hi)])
+            if not np.allclose(new, rng):
+                joint.range = new
+                hum.spec.actuator(name).ctrlrange = new
+                changed = True
+    if changed:
+        hum.model = hum.spec.compile()
