@@ -55,6 +55,8 @@ class ImitationEnv:
         self.pool = ThreadPoolExecutor(cfg.num_threads) if cfg.num_threads > 1 and self.num_envs > 1 else None
         self.chunks = np.array_split(np.arange(self.num_envs), min(cfg.num_threads, self.num_envs))
         self.unstable_total = 0
+        self.auto_reset = True
+        """Reset finished episodes inside step() (off for evaluation, which stops at the end)."""
 
     # ---- setup -------------------------------------------------------------------------
     def _explicit_bodies(self):
@@ -144,9 +146,9 @@ class ImitationEnv:
         obs[unstable] = 0.0
         info = {"terms": terms, "imitation_reward": imitation, "truncated": truncated, "unstable": unstable,
                 "residual_force": np.linalg.norm(wrench["force"], axis=2).sum(axis=1), "terminal_obs": obs.copy(),
-                "fell": fell}
+                "fell": fell, "residual_vectors": wrench["force"], "residual_points": wrench["point"]}
         self.unstable_total += int(unstable.sum())
-        if done.any():
+        if done.any() and self.auto_reset:
             for i in np.flatnonzero(done):
                 self._reset_one(i, self.rng.integers(0, self.frames - 2))
             fresh = self._gather()

@@ -1,0 +1,110 @@
+"""Play a trained policy deterministically over the whole clip and measure it.
+
+    result, metrics = evaluate_job("jobs/ballet")
+result.npz (per 30 Hz frame): qpos (F, nq), body_pos (F, B, 3), body_quat (F, B, 4),
+ref_body_pos (F, B, 3), residual_force (F, M, 3) world N, residual_point (F, M, 3) world m,
+foot_contact (F, 2) bool, body_names, fps. metrics.json: the metric names of DESIGN.md.
+"""
+import json
+import os
+
+import mujoco
+import numpy as np
+
+GRAVITY = 9.81
+CONTACT_HEIGHT_M = 0.02
+
+
+def play(env, policy, start=0):
+    """Run env 0 from reference frame `start` with the mean action until a fall or the clip's end."""
+    env.auto_reset = False
+    env.reset(seed=0)
+    env.reset_at(0, start, noise=False)
+    obs = env._observe(env._gather())
+    model, data = env.model, env.datas[0]
+    feet = [env.humanoid.body_ids[i] for i, p in enumerate(env.humanoid.plan) if p.role == "foot"]
+    floor = model.geom("floor").id
+    rec = {k: [] for k in ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "penetration")}
+
+    def record(force, point):
+        rec["qpos"].append(data.qpos.copy())
+        rec["body_pos"].append(data.xpos[env.humanoid.body_ids].copy())
+        rec["body_quat"].append(data.xquat[env.humanoid.body_ids].copy())
+        rec["residual_force"].append(force)
+        rec["residual_point"].append(point)
+        mujoco.mj_collision(model, data)
+        touching, depth = set(), 0.0
+        for c in data.contact[:data.ncon]:
+            if floor in (c.geom1, c.geom2):
+                other = c.geom2 if c.geom1 == floor else c.geom1
+                touching.add(int(model.geom_bodyid[other]))
+                depth = max(depth, -float(c.dist))
+        rec["foot_contact"].append([f in touching for f in feet])
+        rec["penetration"].append(depth)
+
+    m = env.residual.dim and (len(env.residual.body_ids) if env.config.residual_mode == "explicit" else 1)
+    record(np.zeros((m, 3)), np.zeros((m, 3)))
+    fall = None
+    while True:
+        action = policy(obs[None] if obs.ndim == 1 else obs)
+        obs, _, done, info = env.step(np.asarray(action, dtype=np.float64).reshape(1, -1))
+        record(info["residual_vectors"][0], info["residual_points"][0])
+        if info["fell"][0] or info["unstable"][0]:
+            fall = int(env.t[0])
+        if done[0]:
+            break
+    out = {k: np.array(v) for k, v in rec.items()}
+    out["fall_frame"] = fall
+    return out
+
+
+def metrics_of(run, reference, mass_kg, start=0):
+    """The metrics of DESIGN.md from a play() record."""
+    f = run["body_pos"].shape[0]
+    ref = reference.body_pos[start:start + f]
+    mpjpe = float(np.linalg.norm(run["body_pos"] - ref, axis=2).mean() * 1000)
+    mags = np.linalg.norm(run["residual_force"], axis=2).sum(axis=1)[1:] if run["residual_force"].size else np.zeros(1)
+    feet = run["foot_contact"]
+    skate = 0.0
+    if feet.size and f > 1:
+        foot_ids = [i for i, n in enumerate(reference.body_names)]
+        pos = run["body_pos"]
+        # Horizontal speed of a foot between two frames in which it touches the floor.
+        speeds = []
+        plan_feet = [reference.body_names.index(n) for n in reference.ee_names if "foot" in n.lower() or "toe" in n.lower()]
+        for k, b in enumerate(plan_feet[:feet.shape[1]]):
+            both = feet[1:, k] & feet[:-1, k]
+            v = np.linalg.norm(np.diff(pos[:, b, :2], axis=0), axis=1) * reference.fps
+            speeds.extend(v[both].tolist())
+        skate = float(np.mean(speeds)) if speeds else 0.0
+    return {
+        "mpjpe_mm": round(mpjpe, 2),
+        "success": run["fall_frame"] is None,
+        "fall_frame": run["fall_frame"],
+        "frames": int(f),
+        "residual_force_mean_n": round(float(mags.mean()), 3),
+        "residual_force_peak_n": round(float(mags.max()), 3),
+        "residual_force_body_weight_ratio": round(float(mags.mean() / (mass_kg * GRAVITY)), 5),
+        "foot_skating_m_s": round(skate, 4),
+        "ground_penetration_mm": round(float(run["penetration"].max() * 1000), 2),
+    }
+
+
+def evaluate_job(job_dir):
+    """Evaluate the policy of a job directory; writes result.npz and metrics.json there."""
+    from .jobs import load_policy
+    from .jobs.files import atomic_write, write_json
+    from .training import build_problem, make_env, read_config_file
+
+    job = read_config_file(os.path.join(job_dir, "config.json"))
+    clip, hum, ref = build_problem(job)
+    policy = load_policy(job_dir)
+    env = make_env(job, hum, ref, num_envs=1, num_threads=1, init_noise=0.0)
+    run = play(env, policy)
+    metrics = metrics_of(run, ref, hum.mass_kg)
+    arrays = {k: v for k, v in run.items() if k not in ("fall_frame", "penetration")}
+    arrays.update(ref_body_pos=ref.body_pos[:run["body_pos"].shape[0]], body_names=np.array(ref.body_names),
+                  fps=np.array(ref.fps), residual_mode=np.array(job.env.residual_mode))
+    atomic_write(os.path.join(job_dir, "result.npz"), lambda f: np.savez(f, **arrays))
+    write_json(os.path.join(job_dir, "metrics.json"), metrics)
+    return run, metrics

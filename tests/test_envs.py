@@ -1,0 +1,148 @@
+"""The imitation environment: reward terms by hand, the physics of the three residual modes,
+blow-ups that never crash, observation and action layout."""
+import mujoco
+import numpy as np
+import pytest
+
+from core.envs import rewards as R
+from core.envs.config import EnvConfig, RewardConfig, reward_config
+from core.envs.imitation import ImitationEnv
+from core.humanoid import build
+from core.mocap import load
+from core.reference import make_reference
+from core.config_util import ConfigError
+from conftest import mocap
+
+
+@pytest.fixture(scope="module")
+def problem():
+    clip = load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
+    hum = build(clip)
+    return hum, make_reference(clip, hum)
+
+
+def make(problem, **kw):
+    hum, ref = problem
+    kw.setdefault("num_envs", 2)
+    kw.setdefault("num_threads", 1)
+    kw.setdefault("init_noise", 0.0)
+    return ImitationEnv(hum, ref, EnvConfig(**kw), RewardConfig(), seed=0)
+
+
+def test_pose_term_by_hand():
+    ident = np.array([1.0, 0, 0, 0])
+    turn = np.array([np.cos(0.25), np.sin(0.25), 0, 0])  # 0.5 rad about x
+    sim = np.stack([ident, turn, ident])[None]
+    ref = np.stack([ident, ident, ident])[None]
+    # The root body (index 0) is left out; one body is 0.5 rad off: exp(-2 * 0.25).
+    assert R.pose_term(sim, ref, 2.0)[0] == pytest.approx(np.exp(-0.5))
+
+
+def test_other_terms_by_hand():
+    assert R.end_effector_term(np.array([[[0.1, 0, 0], [0, 0, 0]]]), np.zeros((1, 2, 3)), 20.0)[0] == pytest.approx(np.exp(-0.2))
+    q = np.array([[1.0, 0, 0, 0]])
+    assert R.root_term(np.array([1.1]), np.array([1.0]), q, q, 300.0)[0] == pytest.approx(np.exp(-3.0))
+    assert R.root_velocity_term(np.array([[1.0, 0, 0]]), np.zeros((1, 3)), np.array([[0, 0, 2.0]]), np.zeros((1, 3)), 1.0)[0] \
+        == pytest.approx(np.exp(-(1 + 0.4)))
+    assert R.com_term(np.array([[0.1, 0, 0]]), np.zeros((1, 3)), 100.0)[0] == pytest.approx(np.exp(-1.0))
+    assert R.velocity_term(np.array([[1.0, 2.0]]), np.zeros((1, 2)), 0.005)[0] == pytest.approx(np.exp(-0.025))
+    assert R.residual_term(np.array([[0.5, 0.5]]), 1.0)[0] == pytest.approx(np.exp(-0.5))
+    # Weighted mean, zero weights drop out.
+    terms = {"a": np.array([1.0]), "b": np.array([0.0]), "c": np.array([0.5])}
+    assert R.combine(terms, {"a": 0.5, "b": 0.5, "c": 0.0})[0] == pytest.approx(0.5)
+
+
+def test_presets_and_unknown_keys():
+    acro = reward_config("acrobatics")
+    assert (acro.w_pose, acro.w_vel, acro.w_ee, acro.w_com, acro.k_ee) == (0.3, 0.1, 0.45, 0.1, 5.0)
+    with pytest.raises(ConfigError):
+        reward_config("ballet", w_posee=1.0)
+    with pytest.raises(ConfigError):
+        EnvConfig(residual_mode="sideways")
+
+
+def test_layout_of_observations_and_actions(problem):
+    hum, _ = problem
+    for mode, extra in (("off", 0), ("implicit", 6), ("explicit", 18)):
+        env = make(problem, residual_mode=mode)
+        obs = env.reset(seed=1)
+        assert obs.shape == (2, env.obs_dim) and env.obs_dim == 1 + 4 + 32 + 3 + 3 + 32 + 1
+        assert env.act_dim == 32 + extra
+        obs, rew, done, info = env.step(np.zeros((2, env.act_dim)))
+        assert np.isfinite(obs).all() and np.isfinite(rew).all() and (0 <= rew).all() and (rew <= 1).all()
+        assert ("residual" in info["terms"]) == (mode != "off")
+        assert env.substeps == 15
+
+
+def _root_after(env, residual):
+    env.reset_at(0, 10, noise=False)
+    env.reset_at(1, 10, noise=False)
+    a = np.zeros((2, env.act_dim))
+    a[0, env.nh:] = residual
+    for _ in range(3):
+        env.step(a)
+    return [d.qpos.copy() for d in env.datas], [d.qvel.copy() for d in env.datas]
+
+
+def test_implicit_upward_force_lifts_the_root(problem):
+    env = make(problem, residual_mode="implicit")
+    env.reset(seed=0)
+    weight = problem[0].mass_kg * 9.81
+    up = np.zeros(6)
+    up[2] = 2 * weight / env.config.residual_scale  # twice the body weight, upwards
+    (pushed, free), _ = _root_after(env, up)
+    assert pushed[2] > free[2] + 0.05
+
+
+def test_explicit_force_off_centre_makes_the_matching_torque(problem):
+    env = make(problem, residual_mode="explicit", explicit_bodies=("root",))
+    env.reset(seed=0)
+    env.reset_at(0, 10, noise=False)
+    state = env._gather(bodies_only=True)
+    a = np.zeros((2, 6))
+    a[:, 0:3] = [1.0, 0.0, 0.0]        # 100 N along the body's x
+    a[:, 3:6] = [0.0, 0.0, 1.0]        # applied contact_range above the body origin
+    w = env.residual.wrenches(a, state["qpos"][:, 3:7], state["xpos"][:, :1], state["xmat"][:, :1], state["xipos"][:, :1])
+    xmat = state["xmat"][0, 0]
+    f_world = xmat @ np.array([100.0, 0, 0])
+    p_world = state["xpos"][0, 0] + xmat @ np.array([0, 0, env.config.contact_range_m])
+    assert np.allclose(w["force"][0, 0], f_world)
+    assert np.allclose(w["xfrc"][0, 0, 3:], np.cross(p_world - state["xipos"][0, 0], f_world))
+    # And MuJoCo agrees: the same wrench by mj_applyFT gives the same generalized force.
+    m, d = env.model, env.datas[0]
+    qfrc = np.zeros(m.nv)
+    mujoco.mj_applyFT(m, d, f_world, np.zeros(3), p_world, env.body_ids[0], qfrc)
+    d2 = mujoco.MjData(m)
+    d2.qpos[:] = d.qpos
+    mujoco.mj_forward(m, d2)
+    d2.xfrc_applied[env.body_ids[0]] = w["xfrc"][0, 0]
+    jac_p, jac_r = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d2, jac_p, jac_r, d2.xipos[env.body_ids[0]], env.body_ids[0])
+    assert np.allclose(jac_p.T @ w["xfrc"][0, 0, :3] + jac_r.T @ w["xfrc"][0, 0, 3:], qfrc, atol=1e-8)
+
+
+def test_blow_ups_and_nan_actions_end_episodes_without_crashing(problem):
+    env = make(problem, residual_mode="implicit")
+    env.reset(seed=0)
+    a = np.zeros((2, env.act_dim))
+    a[0, env.nh:] = 1e9          # an absurd residual force blows the simulation up
+    a[1, :] = np.nan             # NaN actions are treated as zero
+    seen = False
+    for _ in range(3):
+        obs, rew, done, info = env.step(a)
+        assert np.isfinite(obs).all() and np.isfinite(rew).all()
+        seen |= bool(info["unstable"][0])
+    assert seen and env.unstable_total >= 1
+    assert not info["unstable"][1]
+
+
+def test_fall_ends_the_episode(problem):
+    env = make(problem, residual_mode="implicit")
+    env.reset(seed=0)
+    down = np.zeros((2, env.act_dim))
+    down[:, env.nh + 2] = -30.0  # 3000 N downwards
+    fell = False
+    for _ in range(30):
+        _, _, done, info = env.step(down)
+        fell |= bool(info["fell"].any() and done[info["fell"]].all())
+    assert fell
