@@ -17,6 +17,7 @@ import os
 import pkgutil
 import sys
 
+from .config_util import ConfigError
 from .errors import MocapFormatError
 
 
@@ -49,7 +50,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         status = args._run(args)
-    except (MocapFormatError, CommandError) as e:
+    except (MocapFormatError, CommandError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
