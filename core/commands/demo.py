@@ -1,42 +1,81 @@
-"""`python -m core demo`: what exists of the pipeline, end to end (for now: a clip in).
+"""`python -m core demo [--minutes M] [--out DIR] [--synthetic]`: the engine end to end.
 
 Loads the paper's ballet clip (CMU 05_06 on subject 08's skeleton) from ../shared/mocap,
-or, when that is absent, a synthetic walk that it writes to a temporary directory, and
-prints its summary and its 30 Hz resampling. Later stages (humanoid, reference, training)
-will add their steps here.
+or, when that is absent, a synthetic walk that it writes itself; builds the 38-DoF
+humanoid, turns the clip into its 30 Hz reference and replays it kinematically in MuJoCo
+(printing how exactly it matches the parser), then trains an RFC-Implicit policy for a
+few minutes in DIR/job, evaluates it and prints the metrics.
 """
+import json
 import os
-import tempfile
+import subprocess
+import sys
+import time
 
 from ..cli import default_mocap_dir
 from ..mocap import load
 from ..mocap.synthetic import write_walk_bvh
-from .inspect import describe, format_text
 
 POLICY_HZ = 30
 
 
 def add_parser(subparsers):
-    p = subparsers.add_parser("demo", help="run what exists of the pipeline on a real (or synthetic) clip")
+    p = subparsers.add_parser("demo", help="clip -> humanoid -> reference -> a few minutes of training -> metrics")
     p.add_argument("--synthetic", action="store_true", help="use the synthetic walk even when ../shared/mocap exists")
+    p.add_argument("--minutes", type=float, default=3.0, help="training budget (default 3)")
+    p.add_argument("--out", default="demo_out", help="output folder (default demo_out)")
 
 
-def demo_clip(synthetic=False, tmpdir=None):
-    """(clip, description): 05_06.amc on 08.asf when available, else the synthetic walk in tmpdir."""
+def demo_clip(out, synthetic=False):
+    """(clip file, asf or None, description)."""
     root = None if synthetic else default_mocap_dir()
     if root:
         amc, asf = os.path.join(root, "cmu", "amc", "05_06.amc"), os.path.join(root, "cmu", "asf", "08.asf")
         if os.path.isfile(amc) and os.path.isfile(asf):
-            return load(amc, asf=asf), "CMU 05_06 (ballet) on subject 08's skeleton, as in the RFC paper"
-    path = write_walk_bvh(os.path.join(tmpdir or tempfile.mkdtemp(), "synthetic_walk.bvh"), frames=240)
-    return load(path), "synthetic walk (../shared/mocap not found)"
+            return amc, asf, "CMU 05_06 (ballet) on subject 08's skeleton, as in the RFC paper"
+    path = write_walk_bvh(os.path.join(out, "synthetic_walk.bvh"), frames=240)
+    return path, None, "synthetic walk (../shared/mocap not found)"
 
 
 def run(args):
-    with tempfile.TemporaryDirectory() as tmp:
-        clip, what = demo_clip(args.synthetic, tmp)
-        print(f"clip: {what}")
-        print(format_text(describe(clip)))
-        low = clip.resample(POLICY_HZ)
-        print(f"\nresampled to {POLICY_HZ} Hz for the policy: {low.frames} frames, {low.duration_s:.3f} s")
+    import mujoco
+    import numpy as np
+
+    from ..humanoid import build
+    from ..reference import make_reference
+
+    os.makedirs(args.out, exist_ok=True)
+    path, asf, what = demo_clip(args.out, args.synthetic)
+    t0 = time.perf_counter()
+    clip = load(path, asf=asf)
+    t_load = time.perf_counter() - t0
+    print(f"clip       {what}: {clip.frames} frames at {clip.fps:g} fps, {clip.height_m():.2f} m tall")
+    for preset in ("full", "auto"):
+        hum = build(clip, preset=preset)
+        t0 = time.perf_counter()
+        ref = make_reference(clip, hum)
+        t_ref = time.perf_counter() - t0
+        model, data = hum.model, mujoco.MjData(hum.model)
+        target = clip.resample(POLICY_HZ).joint_positions()[:, hum.source_joints] + np.array([0, 0, ref.z_shift_m])
+        t0, err = time.perf_counter(), 0.0
+        for t in range(ref.frames):
+            data.qpos[:] = ref.qpos[t]
+            mujoco.mj_kinematics(model, data)
+            err = max(err, float(np.linalg.norm(data.xpos[hum.body_ids] - target[t], axis=1).max()))
+        fps = ref.frames / (time.perf_counter() - t0)
+        s = hum.summary()
+        print(f"humanoid   {s['preset']:4s}: {s['nbody'] - 1} bodies, nq {s['nq']}, nv {s['nv']}, {s['mass_kg']:.0f} kg; "
+              f"reference {ref.frames} frames in {t_ref * 1000:.0f} ms (load {t_load * 1000:.0f} ms); "
+              f"replay {fps:.0f} frames/s, max joint error vs parser {err * 1000:.2f} mm")
+    job = os.path.join(args.out, "job")
+    cmd = [sys.executable, "-m", "core", "train", "--clip", path, "--job-dir", job, "--minutes", str(args.minutes)]
+    if asf:
+        cmd += ["--asf", asf]
+    if os.path.exists(os.path.join(job, "checkpoint.pt")):
+        cmd.append("--resume")
+    print(f"training   RFC-Implicit for {args.minutes:g} min in {job} ...", flush=True)
+    subprocess.run(cmd, check=True)
+    out = subprocess.run([sys.executable, "-m", "core", "evaluate", job, "--json"], check=True, capture_output=True,
+                         text=True).stdout
+    print("metrics   ", json.dumps(json.loads(out.strip().splitlines()[-1]), indent=1))
     return 0
