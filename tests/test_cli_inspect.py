@@ -102,8 +102,11 @@ def test_registry_finds_every_command_module():
 def test_demo_clip_without_shared_data(tmp_path):
     from core.commands.demo import demo_clip
 
-    clip, what = demo_clip(synthetic=True, tmpdir=str(tmp_path))
-    assert "synthetic" in what and clip.frames > 30 and 1.5 < clip.height_m() < 2.0
+    from core.mocap import load
+
+    path, asf, what = demo_clip(str(tmp_path), synthetic=True)
+    clip = load(path)
+    assert asf is None and "synthetic" in what and clip.frames > 30 and 1.5 < clip.height_m() < 2.0
 
 
 # ---- core without bpy -------------------------------------------------------------------
