@@ -110,3 +110,14 @@ def test_reference_saves_and_loads_without_pickle(tmp_path):
     ref.save(tmp_path / "ref.npz")
     back = Reference.load(tmp_path / "ref.npz")
     assert np.array_equal(back.qpos, ref.qpos) and back.body_names == ref.body_names
+
+
+def test_the_generated_demo_clip_builds_and_replays_exactly(tmp_path):
+    """`make demo` on a machine without ../shared uses a walk it writes itself."""
+    from core.commands.demo import demo_clip
+
+    path, _, _ = demo_clip(str(tmp_path), synthetic=True)
+    clip = load(path)
+    hum = build(clip)
+    ref = make_reference(clip, hum)
+    assert _replay_error(clip, hum, ref).max() < 1e-3
