@@ -52,8 +52,8 @@ def build_spec(clip, config=None):
     plans, preset = make_plan(clip, config)
     skel = clip.skeleton
     rest = skel.rest_positions()
-    from ..mocap.convert import _subclip
-    rot0, pos0 = _subclip(clip, [0]).global_transforms()
+    from ..mocap.convert import subclip
+    rot0, pos0 = subclip(clip, [0]).global_transforms()
     rot0 = rot0[0]
     height = standing_height(clip)
 

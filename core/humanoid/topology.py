@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import NotAHumanoidError
-from ..mocap.convert import sample_frames
 
 
 @dataclass
@@ -106,10 +105,10 @@ def _keep(skel, rest, chain, skip, min_segment_m, end):
 
 def analyse(clip, min_segment_m=0.08, static_tol=1e-4):
     """Find the humanoid's chains in a clip (metres, z up). Raises NotAHumanoidError."""
-    from ..mocap.convert import _subclip
+    from ..mocap.convert import subclip
     skel = clip.skeleton
     rest = skel.rest_positions()
-    rot, pos = _subclip(clip, [0]).global_transforms()
+    rot, pos = subclip(clip, [0]).global_transforms()
     rot, pos = rot[0], pos[0]
     everything = _points(skel, rot, pos, range(len(skel.joints)))
     height = float(everything[:, 2].max() - everything[:, 2].min())

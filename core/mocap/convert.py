@@ -27,7 +27,7 @@ def sample_frames(frames, n=9):
     return np.unique(np.linspace(0, frames - 1, min(n, frames)).astype(int))
 
 
-def _subclip(clip, frames):
+def subclip(clip, frames):
     m = Motion(angles=clip.motion.angles[frames], translations=clip.motion.translations[frames])
     return Clip(clip.skeleton, m, clip.fps, clip.source)
 
@@ -53,7 +53,7 @@ def rigid_part(clip, frames):
 
 def _figure_points(clip, frames):
     """(frames, points, 3) joints and end sites of the rigid part of the figure."""
-    sub = _subclip(clip, frames)
+    sub = subclip(clip, frames)
     keep = rigid_part(clip, frames)
     rot, pos = sub.global_transforms()
     pts = [pos[:, keep]]
