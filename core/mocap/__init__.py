@@ -11,9 +11,10 @@ from .amc import CMU_FPS, parse_amc
 from .asf import parse_asf
 from .bvh import parse_bvh
 from .clip import Clip, Joint, Motion, Skeleton
+from .clipfile import load_clip, save_clip
 from .convert import UNITS_M, to_metres_z_up
 
-__all__ = ["load", "Clip", "Joint", "Motion", "Skeleton", "MocapFormatError", "UNITS_M", "find_asf"]
+__all__ = ["load", "save_clip", "load_clip", "Clip", "Joint", "Motion", "Skeleton", "MocapFormatError", "UNITS_M", "find_asf"]
 
 
 def find_asf(amc_path):
@@ -27,7 +28,7 @@ def find_asf(amc_path):
 
 
 def load(path, asf=None, up_axis="auto", units="auto", fps=None):
-    """Read a clip from a .bvh, or an .amc with its .asf skeleton.
+    """Read a clip from a .bvh, an .amc with its .asf skeleton, or an .npz written by save_clip.
 
     up_axis: 'auto' (detected from the posed skeleton), 'y' or 'z'.
     units: 'auto' (BVH: detected from the skeleton's height; ASF: its declared :units),
@@ -56,6 +57,8 @@ def load(path, asf=None, up_axis="auto", units="auto", fps=None):
         motion, amc_fps = parse_amc(path, skel, fps or CMU_FPS)
         raw = Clip(skel.skeleton, motion, amc_fps, path)
         return to_metres_z_up(raw, "y" if up_axis == "auto" else up_axis, skel.metres_per_unit if units == "auto" else units)
+    if ext == ".npz":  # a clip exported by the Blender add-on (core.mocap.clipfile); already metres, z up
+        return load_clip(path)
     if ext == ".asf":
         raise MocapFormatError(path, "an .asf is a skeleton without motion: load the .amc with asf=this file")
-    raise MocapFormatError(path, f"unknown file type {ext or '(none)'!r}: expected .bvh or .amc")
+    raise MocapFormatError(path, f"unknown file type {ext or '(none)'!r}: expected .bvh, .amc or .npz")
