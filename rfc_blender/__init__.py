@@ -7,7 +7,7 @@ Blender.
 import importlib
 
 # bpy-using submodules, registered in this order and unregistered in reverse.
-_MODULES = ("operators", "ui")
+_MODULES = ("props", "prefs", "operators", "ui", "training")
 
 
 def _modules():

@@ -1,9 +1,9 @@
 """Thin operators: properties -> keyword arguments -> one call -> report()."""
 import bpy
 
-from . import import_mocap
+from . import import_mocap, train
 
-CLASSES = import_mocap.CLASSES
+CLASSES = import_mocap.CLASSES + train.CLASSES
 
 
 def register():

@@ -36,7 +36,93 @@ class VIEW3D_PT_rfc_import(bpy.types.Panel):
             box.label(text=os.path.basename(source), icon="FILE")
 
 
-CLASSES = (VIEW3D_PT_rfc_import,)
+_STATE_ICONS = {"starting": "TIME", "running": "PLAY", "done": "CHECKMARK", "cancelled": "PAUSE", "failed": "ERROR"}
+
+
+class VIEW3D_PT_rfc_train(bpy.types.Panel):
+    """What to train on and how: armature, action, range, residual forces, quality, budget."""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "RFC"
+    bl_label = "Train RFC"
+
+    def draw(self, context):
+        from ..operators.train import RFC_OT_train
+
+        s = context.scene.rfc
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(s, "armature")
+        layout.prop(s, "action")
+        layout.prop(s, "use_custom_range")
+        if s.use_custom_range:
+            row = layout.row(align=True)
+            row.prop(s, "frame_start")
+            row.prop(s, "frame_end")
+        layout.prop(s, "mode")
+        if s.mode == "explicit":
+            layout.prop(s, "explicit_bodies")
+        layout.prop(s, "preset")
+        layout.prop(s, "minutes")
+        layout.operator(RFC_OT_train.bl_idname, icon="PLAY")
+
+
+class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
+    """Training jobs: progress, ETA, learning curve, cancel/resume, bake."""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "RFC"
+    bl_label = "Jobs"
+
+    def draw(self, context):
+        from .. import training
+
+        s = context.scene.rfc
+        layout = self.layout
+        row = layout.row()
+        row.label(text=f"{len(training.JOBS)} job(s)")
+        row.operator("rfc.refresh_jobs", text="", icon="FILE_REFRESH")
+        for info in training.sorted_jobs()[:12]:
+            active = info.job_dir == s.active_job
+            box = layout.box()
+            row = box.row()
+            op = row.operator("rfc.select_job", text=info.name, icon=_STATE_ICONS.get(info.state, "QUESTION"),
+                              emboss=active)
+            op.job_dir = info.job_dir
+            if info.state in ("running", "starting"):
+                row.operator("rfc.cancel_job", text="", icon="CANCEL").job_dir = info.job_dir
+            if info.can_resume:
+                row.operator("rfc.resume_job", text="", icon="PLAY").job_dir = info.job_dir
+            text = info.summary_line()
+            if hasattr(box, "progress"):
+                box.progress(factor=info.fraction, type="BAR", text=text)
+            else:
+                box.label(text=f"{100 * info.fraction:.0f}% {text}")
+            if info.state == "failed" and info.message:
+                col = box.column(align=True)
+                col.alert = True
+                for k in range(0, min(len(info.message), 360), 60):
+                    col.label(text=info.message[k:k + 60], icon="ERROR" if k == 0 else "BLANK1")
+            if not active:
+                continue
+            icon = training.curve_icon(info)
+            if icon:
+                box.template_icon(icon_value=icon, scale=8.0)
+            box.operator("rfc.show_curve", icon="IMAGE_DATA").job_dir = info.job_dir
+            if info.has_policy:
+                col = box.column()
+                col.use_property_split = True
+                col.prop(s, "bake_target")
+                col.prop(s, "bake_arrows")
+                col.prop(s, "newtons_per_metre")
+                col.operator("rfc.bake", icon="REC").job_dir = info.job_dir
+        layout.prop(s, "show_forces", icon="FORCE_FORCE")
+
+
+CLASSES = (VIEW3D_PT_rfc_import, VIEW3D_PT_rfc_train, VIEW3D_PT_rfc_jobs)
 
 
 def register():

@@ -1,0 +1,501 @@
+"""Training jobs seen from the add-on: write, launch, poll, cancel, resume, wait. No bpy here.
+
+A job is a folder (the only thing Blender and the worker share, see core/jobs):
+    job.json        the config the add-on wrote (the worker resolves it into config.json)
+    motion.npz      the exported clip (core.mocap.clipfile)
+    blender.json    what Blender needs to bake it back: armature, action, frames, scene fps
+    worker.log      the worker's stdout + stderr (the message when it dies before status.json)
+    worker.pid      the pid the add-on launched (status.json has it only once the worker runs)
+    status.json, progress.jsonl, checkpoint.pt, policy.pt, result.npz   (written by core)
+
+The worker is `python -m core train job.json --job-dir DIR` run by the configured
+interpreter, with no shell, cwd and PYTHONPATH at the folder that holds `core/` (the
+extension's root), in its own session so it survives Blender closing; a reopened Blender
+finds it again from disk (`scan`) and follows it by its pid.
+"""
+import datetime
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+from . import plot
+
+ENGINE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+"""The folder holding `core/` and `rfc_blender/`: the extension's root (or the source tree)."""
+
+JOB_CONFIG, META, LOG, PIDFILE = "job.json", "blender.json", "worker.log", "worker.pid"
+CURVE_PNG = "learning_curve.png"
+STARTING, RUNNING, DONE, CANCELLED, FAILED = "starting", "running", "done", "cancelled", "failed"
+FINAL = (DONE, CANCELLED, FAILED)
+
+_children = {}
+"""job_dir -> Popen of workers launched by this process (polled so they never linger as zombies)."""
+
+
+# ---------------------------------------------------------------------------- the interpreter
+
+CHECK_SCRIPT = r"""
+import json, sys
+out = {"python": sys.executable, "version": sys.version.split()[0], "modules": {}}
+for name in ("numpy", "mujoco", "torch"):
+    try:
+        mod = __import__(name)
+        out["modules"][name] = getattr(mod, "__version__", "?")
+    except Exception as e:
+        out["modules"][name] = None
+        out.setdefault("errors", {})[name] = f"{type(e).__name__}: {e}"
+print("RFC_ENV " + json.dumps(out))
+"""
+REQUIRED = ("numpy", "mujoco", "torch")
+PINS = {"mujoco": "3.3.7", "torch": "2.13.0", "numpy": "1.26.4"}
+"""The versions the engine is tested with (requirements.txt)."""
+
+_check_cache = {}
+
+
+def check_interpreter(python, timeout=120.0, use_cache=True):
+    """What `python` can import: {ok, python, version, modules {name: version|None}, missing, message}.
+
+    Runs the interpreter in a subprocess (no shell); never raises.
+    """
+    python = os.path.expanduser(str(python or ""))
+    if use_cache and python in _check_cache:
+        return _check_cache[python]
+    out = {"ok": False, "python": python, "version": None, "modules": {}, "missing": list(REQUIRED)}
+    if not python:
+        out["message"] = "no Python interpreter is set"
+        return out
+    if not os.path.isfile(python) or not os.access(python, os.X_OK):
+        out["message"] = f"{python} is not an executable file"
+        return out
+    try:
+        proc = subprocess.run([python, "-c", CHECK_SCRIPT], capture_output=True, text=True, timeout=timeout,
+                              cwd=ENGINE_ROOT, env=_worker_env(1))
+    except (OSError, subprocess.TimeoutExpired) as e:
+        out["message"] = f"{python} could not be run ({e})"
+        return out
+    line = next((s for s in proc.stdout.splitlines() if s.startswith("RFC_ENV ")), None)
+    if line is None:
+        out["message"] = f"{python} did not answer: {(proc.stderr or proc.stdout).strip()[-300:]}"
+        return out
+    info = json.loads(line[len("RFC_ENV "):])
+    out.update(version=info["version"], modules=info["modules"], errors=info.get("errors", {}))
+    out["missing"] = [m for m in REQUIRED if not info["modules"].get(m)]
+    out["ok"] = not out["missing"] and info["version"].startswith("3.")
+    if out["ok"]:
+        out["message"] = f"{python}: Python {info['version']}, " + ", ".join(
+            f"{m} {info['modules'][m]}" for m in REQUIRED)
+    else:
+        out["message"] = (f"{python} (Python {info['version']}) lacks {', '.join(out['missing'])}: press "
+                          "'Install training environment', or set the path of a Python that has "
+                          + " ".join(f"{m}=={v}" for m, v in PINS.items()))
+    _check_cache[python] = out
+    return out
+
+
+def project_venv_python(root=ENGINE_ROOT):
+    """The source tree's `.venv/bin/python` (or Scripts\\python.exe), or None."""
+    for rel in (os.path.join(".venv", "bin", "python"), os.path.join(".venv", "Scripts", "python.exe")):
+        path = os.path.join(root, rel)
+        if os.path.isfile(path):
+            return path
+    return None
+
+
+def venv_python(venv_dir):
+    """The interpreter inside a virtual environment folder."""
+    if os.name == "nt":
+        return os.path.join(venv_dir, "Scripts", "python.exe")
+    return os.path.join(venv_dir, "bin", "python")
+
+
+def detect_interpreter(user_path="", installed_venv=None, blender_python=None):
+    """(python, how) the worker should use, or (None, why not).
+
+    Order: a path the user set; Blender's own Python if it imports mujoco and torch; the
+    training environment installed by the add-on; the source tree's .venv.
+    """
+    if user_path:
+        return os.path.expanduser(user_path), "set in the preferences"
+    candidates = [(blender_python or sys.executable, "Blender's own Python")]
+    if installed_venv:
+        candidates.append((venv_python(installed_venv), "the installed training environment"))
+    candidates.append((project_venv_python(), "the project's .venv"))
+    for python, how in candidates:
+        if python and check_interpreter(python)["ok"]:
+            return python, how
+    return None, ("no interpreter with mujoco and torch found (Blender's own Python lacks them): "
+                  "press 'Install training environment' or set the Python path in the preferences")
+
+
+# ---------------------------------------------------------------------------- writing and launching
+
+def slug(name):
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_.") or "job"
+
+
+def new_job_dir(jobs_root, name):
+    """A fresh folder jobs_root/<name>-<YYYYmmdd-HHMMSS>[-k]."""
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = os.path.join(os.path.abspath(jobs_root), f"{slug(name)}-{stamp}")
+    path, k = base, 1
+    while os.path.exists(path):
+        path, k = f"{base}-{k}", k + 1
+    os.makedirs(path)
+    return path
+
+
+def job_config(clip_file, mode="implicit", explicit_bodies=(), preset="fast", minutes=10.0, iterations=None,
+               seed=0, overrides=None):
+    """The job config dict (core/training.py keys) for a clip file and the panel's settings.
+
+    `overrides` (a dict of the same keys) is merged on top, one level deep (tests use it for
+    tiny networks and batches).
+    """
+    env = {"residual_mode": mode}
+    if mode == "explicit" and explicit_bodies:
+        env["explicit_bodies"] = list(explicit_bodies)
+    budget = {"iterations": int(iterations)} if iterations else {"minutes": float(minutes)}
+    cfg = {"clip": clip_file, "env": env, "ppo_preset": preset, "budget": budget, "seed": int(seed)}
+    for key, value in (overrides or {}).items():
+        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
+            cfg[key] = {**cfg[key], **value}
+        else:
+            cfg[key] = value
+    return cfg
+
+
+def write_job(job_dir, config, meta):
+    """Write job.json and blender.json; returns the config path."""
+    path = os.path.join(job_dir, JOB_CONFIG)
+    _write_json(path, config)
+    _write_json(os.path.join(job_dir, META), meta)
+    return path
+
+
+def _write_json(path, obj):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(obj, f, indent=2, sort_keys=True)
+    os.replace(tmp, path)
+
+
+def _read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def _worker_env(threads):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = ENGINE_ROOT + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env[var] = str(max(1, int(threads)))
+    env.pop("PYTHONHOME", None)  # Blender sets it for its own Python; the worker may be another one
+    env["PYTHONNOUSERSITE"] = "1"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def launch(job_dir, python, resume=False, threads=1, extra_args=()):
+    """Start the worker (or `--resume` it) and return its Popen at once.
+
+    No shell; stdout+stderr appended to worker.log; its own session, so it outlives Blender.
+    """
+    job_dir = os.path.abspath(job_dir)
+    cmd = [python, "-m", "core", "train"]
+    if not resume:
+        cmd.append(os.path.join(job_dir, JOB_CONFIG))
+    cmd += ["--job-dir", job_dir, "--threads", str(max(1, int(threads)))]
+    if resume:
+        cmd.append("--resume")
+    cmd += list(extra_args)
+    log = open(os.path.join(job_dir, LOG), "a")
+    log.write(f"$ {' '.join(cmd)}\n")
+    log.flush()
+    kwargs = {"start_new_session": True} if os.name != "nt" else {
+        "creationflags": getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
+    try:
+        proc = subprocess.Popen(cmd, cwd=ENGINE_ROOT, env=_worker_env(threads), stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, **kwargs)
+    finally:
+        log.close()
+    with open(os.path.join(job_dir, PIDFILE), "w") as f:
+        f.write(f"{proc.pid}\n")
+    _children[job_dir] = proc
+    return proc
+
+
+def evaluate(job_dir, python, timeout=600):
+    """Run `python -m core evaluate DIR --json` (blocking); returns the metrics dict. Raises RuntimeError."""
+    cmd = [python, "-m", "core", "evaluate", os.path.abspath(job_dir), "--json"]
+    try:
+        proc = subprocess.run(cmd, cwd=ENGINE_ROOT, env=_worker_env(1), capture_output=True, text=True, timeout=timeout)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise RuntimeError(f"evaluating {job_dir} failed: {e}") from None
+    if proc.returncode != 0:
+        raise RuntimeError(f"evaluating {job_dir} failed: {_last_error(proc.stderr or proc.stdout)}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def result_is_stale(job_dir):
+    """True when result.npz is missing or older than policy.pt."""
+    result, policy = os.path.join(job_dir, "result.npz"), os.path.join(job_dir, "policy.pt")
+    if not os.path.exists(result):
+        return True
+    return os.path.exists(policy) and os.path.getmtime(policy) > os.path.getmtime(result)
+
+
+# ---------------------------------------------------------------------------- polling
+
+def pid_alive(pid, job_dir=None):
+    """Whether the worker process exists (a finished child of ours is reaped first)."""
+    if not pid:
+        return False
+    proc = _children.get(os.path.abspath(job_dir)) if job_dir else None
+    if proc is not None and proc.pid == int(pid):
+        return proc.poll() is None
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def _last_error(text, lines=3):
+    """The telling line(s) at the end of a worker's output (the exception, not the traceback)."""
+    text = [s for s in (text or "").strip().splitlines() if s.strip() and not s.startswith("$ ")]
+    if not text:
+        return "no output"
+    for s in reversed(text):
+        m = re.search(r"No module named '([^']+)'", s)
+        if m:
+            return (f"the training Python lacks the module '{m.group(1)}': check the training environment in the "
+                    "add-on's preferences")
+    for s in reversed(text):
+        if re.match(r"^(\w+\.)*\w*(Error|Exception)\b", s) or s.startswith("error:") or "Error:" in s:
+            return s.strip()
+    return " / ".join(s.strip() for s in text[-lines:])
+
+
+def read_log_tail(job_dir, size=4000):
+    try:
+        with open(os.path.join(job_dir, LOG), "rb") as f:
+            f.seek(0, 2)
+            f.seek(max(0, f.tell() - size))
+            return f.read().decode("utf-8", "replace")
+    except OSError:
+        return ""
+
+
+class JobInfo:
+    """What the panel shows of one job; `refresh()` re-reads only what changed on disk."""
+
+    def __init__(self, job_dir):
+        self.job_dir = os.path.abspath(job_dir)
+        self.name = os.path.basename(self.job_dir)
+        self.meta = _read_json(os.path.join(self.job_dir, META)) or {}
+        self.config = _read_json(os.path.join(self.job_dir, JOB_CONFIG)) or {}
+        self.state, self.message, self.pid = STARTING, "", None
+        self.records = []
+        self._progress_key = None
+        self.curve_version = 0
+        self.refresh()
+
+    @property
+    def budget(self):
+        saved = _read_json(os.path.join(self.job_dir, "config.json")) or self.config
+        return (saved or {}).get("budget") or {}
+
+    @property
+    def last(self):
+        return self.records[-1] if self.records else {}
+
+    @property
+    def fraction(self):
+        """0..1 of the budget used (the largest of the limits set)."""
+        rec, b = self.last, self.budget
+        if self.state == DONE:
+            return 1.0
+        parts = [0.0]
+        if b.get("minutes"):
+            parts.append((rec.get("wall_s") or 0.0) / (60.0 * b["minutes"]))
+        if b.get("iterations"):
+            parts.append((rec.get("iteration") or 0) / b["iterations"])
+        if b.get("samples"):
+            parts.append((rec.get("samples") or 0) / b["samples"])
+        return float(min(1.0, max(parts)))
+
+    @property
+    def eta_s(self):
+        return None if self.state in FINAL else self.last.get("eta_s")
+
+    @property
+    def has_policy(self):
+        return os.path.exists(os.path.join(self.job_dir, "policy.pt"))
+
+    @property
+    def can_resume(self):
+        return self.state in (CANCELLED, FAILED) and os.path.exists(os.path.join(self.job_dir, "checkpoint.pt"))
+
+    def refresh(self):
+        """Re-read status.json and new progress lines; returns True when something changed."""
+        before = (self.state, self.message, len(self.records))
+        status = _read_json(os.path.join(self.job_dir, "status.json"))
+        launched = None
+        try:
+            with open(os.path.join(self.job_dir, PIDFILE)) as f:
+                launched = int(f.read().strip() or 0)
+        except (OSError, ValueError):
+            pass
+        self._read_progress()
+        if status is None:
+            self.pid = launched
+            if launched and pid_alive(launched, self.job_dir):
+                self.state, self.message = STARTING, "starting the worker..."
+            elif launched:
+                self.state = FAILED
+                self.message = "the worker stopped before training began: " + _last_error(read_log_tail(self.job_dir))
+            else:
+                self.state, self.message = FAILED, "never started (no worker.pid)"
+        else:
+            state, self.pid = status.get("state"), status.get("pid") or launched
+            self.message = status.get("error") or ""
+            if state in ("queued", "running"):
+                alive = pid_alive(self.pid, self.job_dir) or (launched and launched != self.pid
+                                                              and pid_alive(launched, self.job_dir))
+                if alive:
+                    self.state = RUNNING
+                else:
+                    self.state = FAILED
+                    tail = _last_error(read_log_tail(self.job_dir))
+                    self.message = f"the worker (pid {self.pid}) died while training (last words: {tail})"
+            else:
+                self.state = state if state in FINAL else FAILED
+                if launched and self.pid != launched and pid_alive(launched, self.job_dir):
+                    self.state, self.message = STARTING, "resuming..."  # a resume that has not written status yet
+        return before != (self.state, self.message, len(self.records))
+
+    def _read_progress(self):
+        path = os.path.join(self.job_dir, "progress.jsonl")
+        try:
+            st = os.stat(path)
+        except OSError:
+            self.records, self._progress_key = [], None
+            return
+        key = (st.st_size, st.st_mtime_ns)
+        if key == self._progress_key:
+            return
+        self._progress_key = key
+        out = []
+        with open(path) as f:
+            for line in f:
+                if not line.endswith("\n"):
+                    break
+                try:
+                    out.append(json.loads(line))
+                except ValueError:
+                    break
+        self.records = out
+        self.curve_version += 1
+
+    def curve_points(self):
+        """(samples, imitation return) of the iterations that had finished episodes."""
+        pts = [(r.get("samples") or 0, r.get("imitation_return")) for r in self.records]
+        return [(s, v) for s, v in pts if v is not None]
+
+    def write_curve_png(self, width=320, height=160):
+        """Draw the learning curve into job_dir/learning_curve.png; returns its path."""
+        path = os.path.join(self.job_dir, CURVE_PNG)
+        plot.write_png(path, plot.curve_image(self.curve_points(), width, height))
+        return path
+
+    def summary_line(self):
+        rec = self.last
+        bits = [self.state]
+        if rec:
+            bits.append(f"it {rec.get('iteration')}, {rec.get('samples'):,} samples")
+            if rec.get("imitation_return") is not None:
+                bits.append(f"return {rec['imitation_return']:.2f}")
+        eta = self.eta_s
+        if eta is not None and self.state == RUNNING:
+            bits.append(f"ETA {format_seconds(eta)}")
+        return ", ".join(bits)
+
+
+def format_seconds(s):
+    s = int(round(s or 0))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+def scan(jobs_root):
+    """JobInfo of every job folder under jobs_root (newest first)."""
+    if not jobs_root or not os.path.isdir(jobs_root):
+        return []
+    out = []
+    for name in os.listdir(jobs_root):
+        path = os.path.join(jobs_root, name)
+        if os.path.isdir(path) and any(os.path.exists(os.path.join(path, f)) for f in (JOB_CONFIG, "status.json")):
+            out.append(JobInfo(path))
+    out.sort(key=lambda j: os.path.getmtime(j.job_dir), reverse=True)
+    return out
+
+
+def cancel(info):
+    """SIGTERM the worker (it checkpoints and exits with status cancelled); returns True if sent."""
+    pid = info.pid
+    if not pid or not pid_alive(pid, info.job_dir):
+        return False
+    try:
+        os.kill(int(pid), signal.SIGTERM)
+    except (ProcessLookupError, PermissionError):
+        return False
+    return True
+
+
+def wait(info, on_progress=None, poll_s=0.5, timeout_s=None, cancel_after_iterations=None):
+    """Block until the job reaches a final state (the path for background mode and batch).
+
+    on_progress(info, record) is called for each new progress line. Returns the JobInfo.
+    """
+    seen = len(info.records)
+    t0 = time.monotonic()
+    while True:
+        info.refresh()
+        for rec in info.records[seen:]:
+            if on_progress:
+                on_progress(info, rec)
+        seen = len(info.records)
+        if cancel_after_iterations and seen >= cancel_after_iterations and info.state == RUNNING:
+            cancel(info)
+            cancel_after_iterations = None
+        if info.state in FINAL:
+            proc = _children.get(info.job_dir)
+            if proc is not None:
+                try:
+                    proc.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    pass
+            if info.refresh():  # a final state written just before exit
+                pass
+            return info
+        if timeout_s is not None and time.monotonic() - t0 > timeout_s:
+            raise TimeoutError(f"{info.job_dir}: still {info.state} after {timeout_s:.0f} s")
+        time.sleep(poll_s)
+
+
+def progress_line(info, rec):
+    """One line per iteration for batch output."""
+    ret = rec.get("imitation_return")
+    eta = rec.get("eta_s")
+    return (f"[rfc] {info.name}: iteration {rec.get('iteration')}  samples {rec.get('samples')}  "
+            f"return {'-' if ret is None else f'{ret:.3f}'}  {100 * info.fraction:3.0f}%  "
+            f"ETA {format_seconds(eta) if eta is not None else '-'}")

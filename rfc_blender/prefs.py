@@ -1,0 +1,248 @@
+"""Add-on preferences: the training interpreter, its environment, the jobs folder, CPU threads.
+
+When the add-on is registered from the source tree (tests, the bpy module in plain Python)
+it is not an enabled add-on, so `get()` falls back to `FALLBACK`, an object with the same
+fields that batch scripts and tests may set.
+"""
+import os
+import subprocess
+import sys
+import threading
+
+import bpy
+from bpy.props import IntProperty, StringProperty
+
+from . import jobs
+
+ADDON_ID = __package__.rsplit(".", 1)[0] if "." in __package__ else __package__
+"""The add-on's module name: `bl_ext.<repo>.rfc_blender` installed, `rfc_blender` in the source tree."""
+
+
+class _Fallback:
+    python_path = ""
+    jobs_dir = ""
+    threads = 1
+    wheel_dir = ""
+
+
+FALLBACK = _Fallback()
+LAST_CHECK = {}
+"""The last 'Check training environment' report (shown in the preferences)."""
+INSTALL = {"state": "idle", "log": "", "message": ""}
+"""The running or last 'Install training environment' (written by its thread, read by a timer)."""
+
+
+def get(context=None):
+    context = context or bpy.context
+    addon = context.preferences.addons.get(ADDON_ID)
+    return addon.preferences if addon is not None and addon.preferences is not None else FALLBACK
+
+
+def user_dir():
+    """The extension's own writable folder (`bpy.utils.extension_path_user`), created if needed."""
+    try:
+        return bpy.utils.extension_path_user(ADDON_ID, create=True)
+    except ValueError:  # not installed as an extension (source tree): the same place by hand
+        path = os.path.join(bpy.utils.user_resource("EXTENSIONS"), ".user", "source", ADDON_ID)
+        os.makedirs(path, exist_ok=True)
+        return path
+
+
+def jobs_root(context=None):
+    p = get(context)
+    root = bpy.path.abspath(p.jobs_dir) if p.jobs_dir else os.path.join(user_dir(), "jobs")
+    os.makedirs(root, exist_ok=True)
+    return root
+
+
+def venv_dir():
+    return os.path.join(user_dir(), "venv")
+
+
+def interpreter(context=None):
+    """(python, how) for the worker, or (None, why not): see jobs.detect_interpreter."""
+    p = get(context)
+    path = bpy.path.abspath(p.python_path) if p.python_path else ""
+    return jobs.detect_interpreter(path, installed_venv=venv_dir())
+
+
+def check_environment(context=None):
+    """A report dict {ok, python, how, message, lines} of the interpreter training would use."""
+    python, how = interpreter(context)
+    p = get(context)
+    if python is None:
+        report = {"ok": False, "python": None, "how": how, "message": how}
+        tried = [sys.executable, jobs.venv_python(venv_dir()), jobs.project_venv_python()]
+        lines = [how] + [f"  {c}: {jobs.check_interpreter(c)['message']}" for c in tried if c]
+    else:
+        info = jobs.check_interpreter(python, use_cache=False)
+        report = {"ok": info["ok"], "python": python, "how": how, "message": info["message"],
+                  "missing": info["missing"]}
+        lines = [f"Training Python ({how}): {info['message']}"]
+    if not report["ok"]:
+        lines.append("Fix: press 'Install training environment' (needs Online Access, or a local wheel "
+                     "folder), or set 'Python for training' to an interpreter with "
+                     + " ".join(f"{m}=={v}" for m, v in jobs.PINS.items()))
+    lines.append(f"Jobs folder: {jobs_root(context)}; CPU threads: {p.threads}")
+    report["lines"] = lines
+    LAST_CHECK.clear()
+    LAST_CHECK.update(report)
+    return report
+
+
+# ---------------------------------------------------------------------------- installing
+
+def install_commands(venv, packages=None, wheel_dir="", dry_run=False, base_python=None):
+    """The two commands (create the venv, pip install the pins) as argument lists (no shell)."""
+    packages = list(packages or [f"{m}=={v}" for m, v in jobs.PINS.items()])
+    py = jobs.venv_python(venv)
+    pip = [py, "-m", "pip", "install", "--disable-pip-version-check"]
+    if wheel_dir:
+        pip += ["--no-index", "--find-links", wheel_dir]
+    if dry_run:
+        pip.append("--dry-run")
+    return [[base_python or sys.executable, "-m", "venv", venv], pip + packages]
+
+
+def install_refusal(wheel_dir=""):
+    """Why installing is not allowed now (None when it is): Blender's Online Access setting.
+
+    A local wheel folder needs no network (pip runs with --no-index), so it is allowed offline.
+    """
+    if wheel_dir:
+        return None
+    if not getattr(bpy.app, "online_access", True):
+        return ("Online access is disabled (Preferences > System > Network > Allow Online Access): enable it "
+                "to download mujoco and torch, or set a local wheel folder")
+    return None
+
+
+def run_install(venv, packages=None, wheel_dir="", dry_run=False, base_python=None, timeout=3600):
+    """Create the venv and pip-install into it, blocking; returns (ok, message, log). No bpy used."""
+    log = []
+    for cmd in install_commands(venv, packages, wheel_dir, dry_run, base_python):
+        log.append("$ " + " ".join(cmd))
+        INSTALL["log"] = "\n".join(log)
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=jobs._worker_env(1))
+        except (OSError, subprocess.TimeoutExpired) as e:
+            return False, f"{cmd[0]} could not run: {e}", "\n".join(log)
+        log.append((proc.stdout + proc.stderr).strip())
+        if proc.returncode != 0:
+            return False, f"{' '.join(cmd[:4])} failed: {jobs._last_error(proc.stderr or proc.stdout)}", "\n".join(log)
+    jobs._check_cache.pop(jobs.venv_python(venv), None)
+    return True, f"installed into {venv}", "\n".join(log)
+
+
+def start_install(venv, packages=None, wheel_dir="", dry_run=False):
+    """run_install in a thread (it touches no bpy); INSTALL tells how it goes."""
+    if INSTALL["state"] == "running":
+        return False
+
+    def work():
+        ok, message, log = run_install(venv, packages, wheel_dir, dry_run)
+        INSTALL.update(state="done" if ok else "failed", message=message, log=log)
+
+    INSTALL.update(state="running", message="installing...", log="")
+    threading.Thread(target=work, daemon=True).start()
+    return True
+
+
+# ---------------------------------------------------------------------------- UI
+
+class RFC_OT_check_environment(bpy.types.Operator):
+    """Check that the Python used for training can import numpy, mujoco and torch, and say how to fix it"""
+
+    bl_idname = "rfc.check_environment"
+    bl_label = "Check Training Environment"
+
+    def execute(self, context):
+        report = check_environment(context)
+        for line in report["lines"]:
+            self.report({"INFO"} if report["ok"] else {"WARNING"}, line)
+        return {"FINISHED"}
+
+
+class RFC_OT_install_environment(bpy.types.Operator):
+    """Create a Python environment in the extension's user folder and install the pinned mujoco, torch and numpy"""
+
+    bl_idname = "rfc.install_environment"
+    bl_label = "Install Training Environment"
+
+    packages: StringProperty(name="Packages", default="", options={"HIDDEN", "SKIP_SAVE"},
+                             description="Space-separated requirements (default: the pinned mujoco, torch, numpy)")
+    dry_run: bpy.props.BoolProperty(default=False, options={"HIDDEN", "SKIP_SAVE"})
+
+    def execute(self, context):
+        p = get(context)
+        wheel_dir = bpy.path.abspath(p.wheel_dir) if p.wheel_dir else ""
+        refusal = install_refusal(wheel_dir)
+        if refusal:
+            self.report({"ERROR"}, refusal)
+            return {"CANCELLED"}
+        packages = self.packages.split() or None
+        if bpy.app.background:  # no timers: install now
+            INSTALL.update(state="running")
+            ok, message, log = run_install(venv_dir(), packages, wheel_dir, self.dry_run)
+            INSTALL.update(state="done" if ok else "failed", message=message, log=log)
+            self.report({"INFO"} if ok else {"ERROR"}, message)
+            return {"FINISHED"} if ok else {"CANCELLED"}
+        if not start_install(venv_dir(), packages, wheel_dir, self.dry_run):
+            self.report({"WARNING"}, "an installation is already running")
+            return {"CANCELLED"}
+        bpy.app.timers.register(_install_poll, first_interval=1.0)
+        self.report({"INFO"}, f"installing {' '.join(packages or jobs.PINS)} into {venv_dir()} (this takes minutes)")
+        return {"FINISHED"}
+
+
+def _install_poll():
+    for window in getattr(bpy.context.window_manager, "windows", []):
+        for area in window.screen.areas:
+            if area.type == "PREFERENCES":
+                area.tag_redraw()
+    return 1.0 if INSTALL["state"] == "running" else None
+
+
+class RFCPreferences(bpy.types.AddonPreferences):
+    bl_idname = ADDON_ID
+
+    python_path: StringProperty(name="Python for Training", subtype="FILE_PATH", default="",
+                                description="Interpreter that runs the training worker; empty: Blender's own if it "
+                                            "has mujoco and torch, else the installed environment, else the "
+                                            "project's .venv")
+    jobs_dir: StringProperty(name="Jobs Folder", subtype="DIR_PATH", default="",
+                             description="Where training jobs are written; empty: the extension's user folder")
+    threads: IntProperty(name="CPU Threads", default=1, min=1, max=256,
+                         description="Threads the training worker steps the simulation with")
+    wheel_dir: StringProperty(name="Local Wheel Folder", subtype="DIR_PATH", default="",
+                              description="Install from this folder of wheels only (pip --no-index), no download")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(self, "python_path")
+        layout.prop(self, "jobs_dir")
+        layout.prop(self, "threads")
+        layout.prop(self, "wheel_dir")
+        row = layout.row()
+        row.operator(RFC_OT_check_environment.bl_idname, icon="CHECKMARK")
+        row.operator(RFC_OT_install_environment.bl_idname, icon="IMPORT")
+        if LAST_CHECK:
+            box = layout.box()
+            for line in LAST_CHECK["lines"]:
+                box.label(text=line, icon="CHECKMARK" if LAST_CHECK["ok"] else "ERROR")
+        if INSTALL["state"] != "idle":
+            layout.label(text=f"Install: {INSTALL['state']} {INSTALL['message']}")
+
+
+CLASSES = (RFC_OT_check_environment, RFC_OT_install_environment, RFCPreferences)
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

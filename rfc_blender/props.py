@@ -1,0 +1,63 @@
+"""Scene settings of the RFC sidebar (`scene.rfc`): what to train and how to bake."""
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+
+MODES = (
+    ("implicit", "RFC-Implicit", "A 6-D residual wrench on the root (the paper's default for long motions)"),
+    ("explicit", "RFC-Explicit", "Residual forces at contact points on chosen bodies"),
+    ("off", "Off", "No residual forces (the DeepMimic baseline)"),
+)
+PRESETS = (
+    ("fast", "Fast", "Small batches and nets for a budget of minutes on a few cores"),
+    ("paper", "Paper", "The paper's PPO settings (50,000 samples per iteration; days of training)"),
+)
+TARGETS = (
+    ("COPY", "New Armature", "Bake onto a new object named after the armature (the original keeps its action)"),
+    ("SELF", "This Armature", "Give the armature itself a new action"),
+)
+
+
+def _is_armature(_self, obj):
+    return obj.type == "ARMATURE"
+
+
+def _show_forces(self, _context):
+    from . import bake
+
+    bake.show_forces(self.show_forces)
+
+
+class RFCSettings(bpy.types.PropertyGroup):
+    armature: PointerProperty(name="Armature", type=bpy.types.Object, poll=_is_armature,
+                              description="Armature to train on (empty: the active object)")
+    action: PointerProperty(name="Action", type=bpy.types.Action,
+                            description="Motion to imitate (empty: the armature's current action)")
+    use_custom_range: BoolProperty(name="Custom Frame Range", default=False,
+                                   description="Train on a part of the action (off: all its keys)")
+    frame_start: IntProperty(name="Start", default=1)
+    frame_end: IntProperty(name="End", default=250)
+    mode: EnumProperty(name="Residual Forces", items=MODES, default="implicit")
+    explicit_bodies: StringProperty(name="Bodies", default="",
+                                    description="Comma-separated bone names that get explicit forces "
+                                                "(empty: the pelvis and both feet)")
+    preset: EnumProperty(name="Quality", items=PRESETS, default="fast")
+    minutes: FloatProperty(name="Budget (min)", default=10.0, min=0.1, soft_max=600.0,
+                           description="Minutes of training (across resumes)")
+    active_job: StringProperty(name="Job", default="", description="The job the panel shows in detail")
+    bake_target: EnumProperty(name="Bake Onto", items=TARGETS, default="COPY")
+    bake_arrows: BoolProperty(name="Force Arrows", default=True,
+                              description="Add one keyed arrow per residual force")
+    newtons_per_metre: FloatProperty(name="Newtons per Metre", default=200.0, min=1.0,
+                                     description="Arrow length: this many newtons make a 1 m arrow")
+    show_forces: BoolProperty(name="Show Forces", default=True, update=_show_forces,
+                              description="Show or hide the residual-force arrows")
+
+
+def register():
+    bpy.utils.register_class(RFCSettings)
+    bpy.types.Scene.rfc = PointerProperty(type=RFCSettings)
+
+
+def unregister():
+    del bpy.types.Scene.rfc
+    bpy.utils.unregister_class(RFCSettings)

@@ -1,0 +1,222 @@
+"""Train RFC from Blender: export the motion into a job, start the worker, follow it.
+
+The jobs known to this Blender live in `JOBS` (job folder -> jobs.JobInfo), filled from the
+jobs folder on register and after a .blend loads, so a reopened Blender finds every job
+again, a still-running one by its pid. `poll()` is the `bpy.app.timers` function: it only
+reads files (status.json, progress.jsonl), refreshes the learning-curve picture and tags
+the sidebar for redraw; nothing runs in a thread. In background mode there are no timers:
+callers block with `jobs.wait` (batch) or call `poll()` themselves (tests).
+"""
+import os
+
+import bpy
+from bpy.app.handlers import persistent
+
+from . import export, jobs, prefs
+from .engine import mocap
+
+JOBS = {}
+POLL_S = 1.0
+_previews = None
+
+
+def curve_previews():
+    """The preview collection holding the learning-curve icons (one per job)."""
+    global _previews
+    if _previews is None:
+        import bpy.utils.previews
+
+        _previews = bpy.utils.previews.new()
+    return _previews
+
+
+def curve_icon(info):
+    """icon_id of the job's learning curve (re-read from its PNG when the curve changed)."""
+    if bpy.app.background:
+        return 0
+    pcoll = curve_previews()
+    key = info.job_dir
+    png = os.path.join(info.job_dir, jobs.CURVE_PNG)
+    if not os.path.exists(png):
+        return 0
+    if getattr(info, "_icon_version", None) != info.curve_version or key not in pcoll:
+        pcoll.load(key, png, "IMAGE", force_reload=True)
+        info._icon_version = info.curve_version
+    return pcoll[key].icon_id
+
+
+def curve_image(info):
+    """The learning curve as an image datablock 'RFC Curve <job>' (for the Image Editor)."""
+    from . import plot
+
+    pixels = plot.curve_image(info.curve_points())
+    h, w = pixels.shape[:2]
+    name = f"RFC Curve {info.name}"
+    img = bpy.data.images.get(name)
+    if img is None or tuple(img.size) != (w, h):
+        if img is not None:
+            bpy.data.images.remove(img)
+        img = bpy.data.images.new(name, w, h, alpha=True)
+    img.pixels.foreach_set(plot.to_blender_pixels(pixels))
+    img.update()
+    return img
+
+
+def scan(context=None):
+    """(Re)load every job under the jobs folder into JOBS; returns the list, newest first."""
+    root = prefs.jobs_root(context)
+    found = jobs.scan(root)
+    for info in found:
+        if info.job_dir not in JOBS:
+            JOBS[info.job_dir] = info
+    for path in [p for p in JOBS if not os.path.isdir(p)]:
+        del JOBS[path]
+    ensure_polling()
+    return sorted_jobs()
+
+
+def sorted_jobs():
+    return sorted(JOBS.values(), key=lambda j: j.name, reverse=True)
+
+
+def any_active():
+    return any(j.state not in jobs.FINAL for j in JOBS.values())
+
+
+def poll():
+    """One polling step (the timer function): refresh unfinished jobs; returns the next interval or None."""
+    changed = False
+    for info in list(JOBS.values()):
+        if info.state in jobs.FINAL and not getattr(info, "_watch", False):
+            continue
+        info._watch = False
+        if info.refresh() or not os.path.exists(os.path.join(info.job_dir, jobs.CURVE_PNG)):
+            changed = True
+            try:
+                info.write_curve_png()
+            except OSError:
+                pass
+    if changed:
+        _redraw()
+    _status_bar()
+    return POLL_S if any_active() else None
+
+
+def _status_bar():
+    running = [j for j in JOBS.values() if j.state in (jobs.RUNNING, jobs.STARTING)]
+    text = None
+    if running:
+        j = running[0]
+        text = f"RFC {j.name}: {100 * j.fraction:.0f}%" + (
+            f", ETA {jobs.format_seconds(j.eta_s)}" if j.eta_s is not None else "")
+        if len(running) > 1:
+            text += f" (+{len(running) - 1} more)"
+    wm = bpy.context.window_manager
+    for window in getattr(wm, "windows", []):
+        try:
+            window.workspace.status_text_set(text)
+        except (AttributeError, TypeError, RuntimeError):
+            pass
+
+
+def _redraw():
+    wm = bpy.context.window_manager
+    for window in getattr(wm, "windows", []):
+        for area in window.screen.areas:
+            if area.type in ("VIEW_3D", "PREFERENCES"):
+                area.tag_redraw()
+
+
+def ensure_polling():
+    """Start the timer if a job needs following (no-op in background mode)."""
+    if bpy.app.background or not any_active():
+        return
+    if not bpy.app.timers.is_registered(poll):
+        bpy.app.timers.register(poll, first_interval=POLL_S, persistent=True)
+
+
+def start(context, obj, action=None, frame_start=None, frame_end=None, mode="implicit", explicit_bodies=(),
+          preset="fast", minutes=10.0, iterations=None, seed=0, overrides=None, python=None):
+    """Export obj/action/frames into a new job, start the worker; returns the JobInfo at once.
+
+    Raises RuntimeError (no interpreter) or ValueError (bad armature or range); nothing is
+    left on disk then.
+    """
+    if python is None:
+        python, how = prefs.interpreter(context)
+        if python is None:
+            raise RuntimeError(how)
+    if action is None and obj is not None and obj.animation_data:
+        action = obj.animation_data.action
+    clip = export.armature_to_clip(obj, action=action, frame_start=frame_start, frame_end=frame_end,
+                                   scene=context.scene)
+    job_dir = jobs.new_job_dir(prefs.jobs_root(context), obj.name)
+    try:
+        mocap.save_clip(clip, os.path.join(job_dir, "motion.npz"))
+        scene = context.scene
+        start_frame = frame_start if frame_start is not None else export.action_frame_range(action)[0] if action \
+            else scene.frame_start
+        meta = {"armature": obj.name, "action": action.name if action else "", "frame_start": int(start_frame),
+                "frames": clip.frames, "scene_fps": scene.render.fps / scene.render.fps_base,
+                "blend": bpy.data.filepath, "python": python}
+        config = jobs.job_config("motion.npz", mode=mode, explicit_bodies=explicit_bodies, preset=preset,
+                                 minutes=minutes, iterations=iterations, seed=seed, overrides=overrides)
+        config.setdefault("env", {}).setdefault("num_threads", prefs.get(context).threads)
+        jobs.write_job(job_dir, config, meta)
+        jobs.launch(job_dir, python, threads=prefs.get(context).threads)
+    except Exception:
+        import shutil
+
+        shutil.rmtree(job_dir, ignore_errors=True)
+        raise
+    info = jobs.JobInfo(job_dir)
+    JOBS[info.job_dir] = info
+    ensure_polling()
+    return info
+
+
+def resume(context, info, python=None):
+    if python is None:
+        python, how = prefs.interpreter(context)
+        if python is None:
+            raise RuntimeError(how)
+    jobs.launch(info.job_dir, python, resume=True, threads=prefs.get(context).threads)
+    info.refresh()
+    info._watch = True
+    ensure_polling()
+    return info
+
+
+def cancel(info):
+    sent = jobs.cancel(info)
+    info._watch = True
+    return sent
+
+
+@persistent
+def _on_load(_dummy=None):
+    try:
+        scan()
+    except Exception as e:  # a bad jobs folder must not break loading a file
+        print(f"RFC: cannot scan the jobs folder: {e}")
+
+
+def register():
+    if _on_load not in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.append(_on_load)
+    if not bpy.app.background:
+        bpy.app.timers.register(_on_load, first_interval=0.5)  # prefs are readable once registered
+
+
+def unregister():
+    global _previews
+    if _on_load in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(_on_load)
+    if bpy.app.timers.is_registered(poll):
+        bpy.app.timers.unregister(poll)
+    if _previews is not None:
+        import bpy.utils.previews
+
+        bpy.utils.previews.remove(_previews)
+        _previews = None
+    JOBS.clear()

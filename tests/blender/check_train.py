@@ -1,0 +1,94 @@
+"""Train -> progress -> cancel -> resume -> done through the operators, polling by hand.
+
+usage: python check_train.py WORKDIR
+Background mode has no timers, so the script calls `training.poll()` (the timer function)
+itself. Also: the jobs are found again from disk, a worker that cannot import torch or
+mujoco and one that died while 'running' give a clear message.
+"""
+import json
+import os
+import subprocess
+import sys
+import time
+
+import common
+
+TINY = {"env": {"num_envs": 2, "num_threads": 1},
+        "ppo": {"samples_per_iter": 128, "minibatch_size": 64, "epochs": 1, "policy_hidden": [32],
+                "value_hidden": [32]}}
+
+
+def poll_until(training, info, cond, timeout=120):
+    t0 = time.monotonic()
+    while not cond(info):
+        training.poll()
+        assert time.monotonic() - t0 < timeout, f"timed out: {info.state} {info.message}"
+        time.sleep(0.2)
+
+
+def main(workdir):
+    import bpy
+
+    common.use_source_tree()
+    from core.mocap.synthetic import write_walk_bvh
+    from rfc_blender import jobs, prefs, training
+
+    prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
+    prefs.FALLBACK.python_path = sys.executable
+    bvh = write_walk_bvh(os.path.join(workdir, "walk.bvh"), frames=60)
+    assert bpy.ops.rfc.import_bvh(filepath=bvh) == {"FINISHED"}
+    obj = bpy.context.object
+    bpy.context.scene.rfc.armature = obj
+    out = {}
+    t0 = time.monotonic()
+    assert bpy.ops.rfc.train(iterations=30, overrides=json.dumps(TINY)) == {"FINISHED"}
+    out["train_returned_s"] = time.monotonic() - t0
+    info = training.JOBS[bpy.context.scene.rfc.active_job]
+    out["files"] = sorted(os.listdir(info.job_dir))
+    poll_until(training, info, lambda i: i.state == jobs.RUNNING and len(i.records) >= 2)
+    out["fraction_running"] = info.fraction
+    out["eta"] = info.eta_s
+    out["summary"] = info.summary_line()
+    assert bpy.ops.rfc.cancel_job(job_dir=info.job_dir) == {"FINISHED"}
+    poll_until(training, info, lambda i: i.state in jobs.FINAL)
+    out["after_cancel"] = info.state
+    out["iterations_at_cancel"] = len(info.records)
+    out["curve_png"] = os.path.exists(os.path.join(info.job_dir, jobs.CURVE_PNG))
+    out["can_resume"] = info.can_resume
+    assert bpy.ops.rfc.resume_job(job_dir=info.job_dir) == {"FINISHED"}
+    poll_until(training, info, lambda i: i.state == jobs.DONE)
+    out["iterations"] = [r["iteration"] for r in info.records]
+    out["fraction_done"] = info.fraction
+    img = training.curve_image(info)
+    out["curve_image"] = list(img.size)
+
+    # Reopening: a fresh registry finds the job from disk.
+    training.JOBS.clear()
+    found = training.scan()
+    out["rescanned"] = [(j.name == info.name, j.state) for j in found]
+
+    # A worker whose Python lacks torch/mujoco: a message naming the module.
+    bare = os.path.join(workdir, "bare_python")
+    with open(bare, "w") as f:
+        f.write("#!/bin/sh\nexec %s -S -c \"import sys; sys.path[:] = [p for p in sys.path if 'site-packages' not in p]; "
+                "import torch\" \"$@\"\n" % sys.executable)
+    os.chmod(bare, 0o755)
+    bad = training.start(bpy.context, obj, iterations=1, overrides=TINY, python=bare)
+    poll_until(training, bad, lambda i: i.state == jobs.FAILED, timeout=60)
+    out["bare_message"] = bad.message
+
+    # A worker killed while running (status still 'running', pid gone).
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    ghost = os.path.join(prefs.jobs_root(), "ghost")
+    os.makedirs(ghost)
+    with open(os.path.join(ghost, "status.json"), "w") as f:
+        json.dump({"state": "running", "pid": dead.pid, "error": None}, f)
+    out["ghost"] = [(j.state, j.message) for j in training.scan() if j.name == "ghost"][0]
+    report = prefs.check_environment()
+    out["check_ok"], out["check_lines"] = report["ok"], report["lines"]
+    common.result(**out)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

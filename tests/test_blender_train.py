@@ -1,0 +1,18 @@
+"""Train RFC from Blender (bpy, own process): the operator returns at once, the poller follows
+progress, Cancel checkpoints, Resume finishes with continuous iteration numbers, jobs are found
+again from disk, and broken workers give a clear message."""
+from blender.runner import run_script
+
+
+def test_train_cancel_resume_done(tmp_path):
+    out = run_script("check_train.py", tmp_path, user_dir=tmp_path, timeout=240)
+    assert out["train_returned_s"] < 5, "Train RFC must not wait for the worker"
+    assert {"job.json", "motion.npz", "blender.json", "worker.pid"} <= set(out["files"])
+    assert 0 < out["fraction_running"] < 1 and out["eta"] is not None and "ETA" in out["summary"]
+    assert out["after_cancel"] == "cancelled" and out["can_resume"] and out["curve_png"]
+    assert out["iterations"] == list(range(1, 31)), "resume keeps counting"
+    assert out["fraction_done"] == 1.0 and out["curve_image"] == [320, 160]
+    assert out["rescanned"] == [[True, "done"]]
+    assert "lacks the module 'torch'" in out["bare_message"]
+    assert out["ghost"][0] == "failed" and "died" in out["ghost"][1]
+    assert out["check_ok"] and "torch" in out["check_lines"][0]
