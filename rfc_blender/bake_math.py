@@ -60,7 +60,8 @@ def pose_keys(names, parents, rest_mats, body_names, body_pos, body_quat, matrix
     t_body = np.tile(np.eye(4), (frames, len(body_names), 1, 1))
     b_own = owner[own]
     t_body[:, b_own, :3, :3] = rot[:, b_own]
-    t_body[:, b_own, :3, 3] = body_pos[:, b_own] - np.einsum("fbij,bj->fbi", rot[:, b_own], heads_w[own])
+    translation = t_body[..., :3, 3]  # a view: (F, B, 3)
+    translation[:, b_own] = body_pos[:, b_own] - np.einsum("fbij,bj->fbi", rot[:, b_own], heads_w[own])
     t_world[:, moved] = t_body[:, owner[moved]]
     t_arm = w_inv @ t_world @ w
     parents = np.asarray(parents, int)
