@@ -134,8 +134,22 @@ def bake_arrows(context, result, frames, name, newtons_per_metre=DEFAULT_N_PER_M
     return coll
 
 
+def add_mannequin(context, src, dest, job_dir):
+    """dest gets src's mannequin (copied), else one from the job's humanoid.xml; returns the objects."""
+    from . import mannequin
+
+    if mannequin.mannequin_of(dest):
+        return []
+    if dest is not src and mannequin.mannequin_of(src):
+        return mannequin.copy_mannequin(src, dest)
+    xml = os.path.join(job_dir, "humanoid.xml")
+    if os.path.exists(xml):
+        return mannequin.build_mannequin(context, dest, mannequin.geoms_from_xml(xml))
+    return []
+
+
 def bake_job(context, job_dir, obj=None, target="COPY", arrows=True, newtons_per_metre=DEFAULT_N_PER_M,
-             python=None):
+             python=None, with_mannequin=True):
     """Bake job_dir's result; returns (armature object, action, arrow collection or None).
 
     obj: the armature (default: the one named in the job's blender.json, else the active object).
@@ -158,6 +172,8 @@ def bake_job(context, job_dir, obj=None, target="COPY", arrows=True, newtons_per
         raise
     action[JOB_PROP] = job_dir
     dest[JOB_PROP] = job_dir
+    if with_mannequin:
+        add_mannequin(context, obj, dest, job_dir)
     coll = bake_arrows(context, result, frames, name, newtons_per_metre, job_dir) if arrows else None
     scene = context.scene
     scene.frame_end = max(scene.frame_end, int(np.ceil(frames[-1])))

@@ -10,6 +10,7 @@ callers block with `jobs.wait` (batch) or call `poll()` themselves (tests).
 import os
 
 import bpy
+import bpy.utils.previews
 from bpy.app.handlers import persistent
 
 from . import export, jobs, prefs
@@ -24,8 +25,6 @@ def curve_previews():
     """The preview collection holding the learning-curve icons (one per job)."""
     global _previews
     if _previews is None:
-        import bpy.utils.previews
-
         _previews = bpy.utils.previews.new()
     return _previews
 
@@ -215,8 +214,6 @@ def unregister():
     if bpy.app.timers.is_registered(poll):
         bpy.app.timers.unregister(poll)
     if _previews is not None:
-        import bpy.utils.previews
-
         bpy.utils.previews.remove(_previews)
         _previews = None
     JOBS.clear()

@@ -6,7 +6,9 @@ from blender.runner import run_script
 
 def test_bake_keys_equal_result_and_arrows_keyed(tmp_path):
     out = run_script("check_bake.py", tmp_path, user_dir=tmp_path, timeout=240)
-    assert out["undo"] and out["objects_added"] == 2  # the copy and one arrow (implicit: one root force)
+    assert out["mannequin_source"] == out["mannequin_copy"] == out["bodies"], "the copy gets its own mannequin"
+    # the copy, its mannequin and one arrow (implicit: one root force)
+    assert out["undo"] and out["objects_added"] == 2 + out["mannequin_copy"]
     assert out["original_action"] == "walkAction", "COPY leaves the source armature alone"
     assert out["fcurves"] == out["bones"] * 7 and out["keys"] == [out["result_frames"]], "every bone, every frame"
     assert out["frames_integral"]

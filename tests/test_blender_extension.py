@@ -53,5 +53,6 @@ def test_installed_zip_enables_and_imports(built_zip, tmp_path):
     assert out["op_module"].startswith("bl_ext.user_default.rfc_blender.rfc_blender.")
     assert not out["top_level_core"], "the installed add-on must use its bundled core"
     assert out["armature"] == "ARMATURE" and out["bones"] == 19
-    assert out["added"] == {"objects": 1, "armatures": 1, "actions": 1}
+    assert out["mannequin"] >= 10, "the installed add-on builds the mannequin with its bundled core"
+    assert out["added"] == {"objects": 1 + out["mannequin"], "armatures": 1, "actions": 1}
     assert out["import_menu"] and out["disabled_removes_operator"]

@@ -5,7 +5,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from .. import armature_build
+from .. import armature_build, mannequin, prefs
 from ..engine import MocapFormatError, mocap
 
 _UP_AXES = (
@@ -15,6 +15,20 @@ _UP_AXES = (
 )
 _UNITS = (("auto", "Auto", "BVH: from the skeleton's height; ASF: its declared units"),) + tuple(
     (key, key, f"{metres:g} metres per file unit") for key, metres in mocap.UNITS_M.items())
+
+
+def add_mannequin(context, obj, clip=None):
+    """The humanoid's shapes on an imported armature (its clip re-read from the source file)."""
+    if clip is None:
+        from .. import export
+
+        clip = export.armature_to_clip(obj)
+    python = None
+    try:
+        import mujoco  # noqa: F401  (in Blender's own Python only if the user put it there)
+    except ImportError:
+        python = prefs.interpreter(context)[0]
+    return mannequin.build_mannequin(context, obj, mannequin.humanoid_geoms(clip, python))
 
 
 class _ImportMocap(ImportHelper):
@@ -29,17 +43,27 @@ class _ImportMocap(ImportHelper):
     set_scene: BoolProperty(name="Set Scene Frame Rate and Range", default=True,
                             description="Make the scene's fps and frame range those of the clip "
                                         "(off: one key per clip frame whatever the scene's rate)")
+    mannequin: BoolProperty(name="Mannequin", default=True,
+                            description="Add the simulated humanoid's collision shapes as meshes on the bones")
 
     def execute(self, context):
-        kwargs = self.as_keywords(ignore=("filter_glob", "filepath"))
+        kwargs = self.as_keywords(ignore=("filter_glob", "filepath", "mannequin"))
         try:
             obj = armature_build.import_mocap(context, self.filepath, **kwargs)
         except MocapFormatError as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
         start, end = obj.animation_data.action.frame_range
+        extra = ""
+        if self.mannequin:
+            try:
+                clip = mocap.load(self.filepath, asf=kwargs.get("asf") or None, up_axis=self.up_axis,
+                                  units=self.units, fps=kwargs.get("fps"))
+                extra = f", mannequin of {len(add_mannequin(context, obj, clip))} bodies"
+            except (RuntimeError, ValueError, OSError) as err:  # the armature stays; say why there is no body
+                self.report({"WARNING"}, f"No mannequin: {err}")
         self.report({"INFO"}, f"Imported {os.path.basename(self.filepath)}: {len(obj.data.bones)} bones, "
-                    f"frames {int(start)}-{int(end)}")
+                    f"frames {int(start)}-{int(end)}{extra}")
         return {"FINISHED"}
 
 
@@ -75,7 +99,7 @@ class RFC_OT_import_amc(bpy.types.Operator, _ImportMocap):
             found = mocap.find_asf(self.filepath) if self.filepath.lower().endswith(".amc") else None
             text = f"Will use {os.path.basename(found)}" if found else "No ASF found beside the AMC"
             layout.label(text=text, icon="INFO")
-        for name in ("fps", "up_axis", "units", "frame_start", "set_scene"):
+        for name in ("fps", "up_axis", "units", "frame_start", "set_scene", "mannequin"):
             layout.prop(self, name)
 
 

@@ -24,7 +24,7 @@ def main(workdir):
     common.use_source_tree()
     from core.mocap.synthetic import write_walk_bvh
     from core.rotations import quat_to_matrix
-    from rfc_blender import anim_compat, bake, jobs, prefs, training
+    from rfc_blender import anim_compat, bake, jobs, mannequin, prefs, training
     from rfc_blender.operators.train import RFC_OT_bake
 
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
@@ -51,7 +51,8 @@ def main(workdir):
     dest = bpy.data.objects[f"{obj.name}_RFC"]
     out = {"undo": "UNDO" in RFC_OT_bake.bl_options, "objects_added": len(bpy.data.objects) - before,
            "result_frames": int(res["body_pos"].shape[0]), "bodies": len(res["body_names"]),
-           "bones": len(dest.pose.bones), "original_action": obj.animation_data.action.name}
+           "bones": len(dest.pose.bones), "original_action": obj.animation_data.action.name,
+           "mannequin_source": len(mannequin.mannequin_of(obj)), "mannequin_copy": len(mannequin.mannequin_of(dest))}
     fcurves = anim_compat.object_fcurves(dest)
     out["fcurves"] = len(fcurves)
     out["keys"] = sorted({len(fc.keyframe_points) for fc in fcurves})

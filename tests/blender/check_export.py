@@ -36,7 +36,7 @@ def main(bvh, amc, asf):
     out = {}
     scene = bpy.context.scene
 
-    bpy.ops.rfc.import_bvh(filepath=bvh)
+    bpy.ops.rfc.import_bvh(filepath=bvh, mannequin=False)
     obj = bpy.context.object
     ref = load(bvh)
     t0 = time.perf_counter()
@@ -48,7 +48,7 @@ def main(bvh, amc, asf):
     out["bvh_translating"] = [j.name for j in clip.skeleton.joints if j.has_translation]
     out["bvh_dofs"] = clip.skeleton.ndof
 
-    bpy.ops.rfc.import_amc(filepath=amc, asf=asf)
+    bpy.ops.rfc.import_amc(filepath=amc, asf=asf, mannequin=False)
     amc_obj = bpy.context.object
     amc_action = amc_obj.animation_data.action
     amc_obj.animation_data.action = None  # export must play the action it is given

@@ -17,9 +17,9 @@ def main(path, asf="", max_frames=300):
 
     before = common.scene_counts()
     if path.lower().endswith(".amc"):
-        ret = bpy.ops.rfc.import_amc(filepath=path, asf=asf)
+        ret = bpy.ops.rfc.import_amc(filepath=path, asf=asf, mannequin=False)
     else:
-        ret = bpy.ops.rfc.import_bvh(filepath=path)
+        ret = bpy.ops.rfc.import_bvh(filepath=path, mannequin=False)
     assert ret == {"FINISHED"}, ret
     after = common.scene_counts()
     obj = bpy.context.object

@@ -31,7 +31,8 @@ def main(zip_path, bvh):
         enabled=enabled, ret=sorted(ret), package_file=package.__file__, op_module=op_module.__name__,
         op_file=op_module.__file__, core_file=engine.mocap.__file__, user=user,
         top_level_core="core" in sys.modules, armature=obj.type, bones=len(obj.data.bones),
-        added={k: -v for k, v in added.items()}, import_menu=hasattr(bpy.types, "VIEW3D_PT_rfc_import"))
+        added={k: -v for k, v in added.items()}, import_menu=hasattr(bpy.types, "VIEW3D_PT_rfc_import"),
+        mannequin=len([o for o in obj.children if o.get("rfc_mannequin") == obj.name]))
     bpy.ops.preferences.addon_disable(module=module)
     out["disabled_removes_operator"] = not hasattr(bpy.types, "RFC_OT_import_bvh")
     common.result(**out)

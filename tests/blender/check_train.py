@@ -36,7 +36,7 @@ def main(workdir):
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
     prefs.FALLBACK.python_path = sys.executable
     bvh = write_walk_bvh(os.path.join(workdir, "walk.bvh"), frames=60)
-    assert bpy.ops.rfc.import_bvh(filepath=bvh) == {"FINISHED"}
+    assert bpy.ops.rfc.import_bvh(filepath=bvh, mannequin=False) == {"FINISHED"}
     obj = bpy.context.object
     bpy.context.scene.rfc.armature = obj
     out = {}
