@@ -190,16 +190,18 @@ class ImitationEnv:
         return blown
 
     def _gather(self, bodies_only=False):
+        # Stack whole arrays, then pick the bodies once: one fancy index per field instead of
+        # one per env (half the cost at 16 envs; bench/bench_throughput.py).
         ids, ds = self.body_ids, self.datas
-        out = {"qpos": np.array([d.qpos for d in ds]), "xpos": np.array([d.xpos[ids] for d in ds]),
-               "xmat": np.array([d.xmat[ids] for d in ds]).reshape(self.num_envs, -1, 3, 3),
-               "xipos": np.array([d.xipos[ids] for d in ds])}
+        out = {"qpos": np.array([d.qpos for d in ds]), "xpos": np.array([d.xpos for d in ds])[:, ids],
+               "xmat": np.array([d.xmat for d in ds])[:, ids].reshape(self.num_envs, -1, 3, 3),
+               "xipos": np.array([d.xipos for d in ds])[:, ids]}
         if bodies_only:
             return out
         out["qvel"] = np.array([d.qvel for d in ds])
-        out["xquat"] = np.array([d.xquat[ids] for d in ds])
+        out["xquat"] = np.array([d.xquat for d in ds])[:, ids]
         out["com"] = np.array([d.subtree_com[ids[0]] for d in ds])
-        out["qacc"] = np.array([np.abs(d.qacc).max() for d in ds])
+        out["qacc"] = np.abs(np.array([d.qacc for d in ds])).max(axis=1)
         return out
 
     def _observe(self, s):
