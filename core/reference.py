@@ -9,7 +9,6 @@ At the policy rate (30 Hz by default), per frame:
 and the lowest root height of the clip (the fall threshold is measured from it). The clip is
 lifted so that at frame 0 the lowest collision shape touches the floor.
 """
-import math
 from dataclasses import dataclass, fields
 
 import mujoco
@@ -62,13 +61,21 @@ def _wrap(a):
 
 
 def _continuous(sols):
-    """Pick per frame the solution closest to the previous pick: sols (S, F, k) -> (F, k)."""
-    out = np.empty(sols.shape[1:])
-    out[0] = sols[0, 0]
-    for t in range(1, sols.shape[1]):
-        d = np.abs(_wrap(sols[:, t] - out[t - 1])).sum(axis=1)
-        out[t] = sols[int(np.argmin(d)), t]
-    return out
+    """Pick per frame the solution closest to the previous pick: sols (S, F, k) -> (F, k).
+
+    The distances between every pair of solutions of consecutive frames are computed at
+    once; only the chain of choices is a Python loop (over plain floats).
+    """
+    n_sol, frames = sols.shape[:2]
+    if n_sol == 1:
+        return sols[0].copy()
+    dist = np.abs(_wrap(sols[:, None, 1:] - sols[None, :, :-1])).sum(axis=-1)  # (S now, S before, F-1)
+    dist = np.moveaxis(dist, 2, 0)  # (F-1, S now, S before)
+    pick, choice = [0], 0
+    for row in dist.tolist():
+        choice = min(range(n_sol), key=lambda i: row[i][choice])
+        pick.append(choice)
+    return sols[np.array(pick), np.arange(frames)]
 
 
 def hinge_angles(rel, axes, hint=None):
@@ -197,20 +204,16 @@ def clip_qpos(clip, humanoid):
 
 def lowest_geom_z(model, data):
     """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics."""
-    low = math.inf
-    for g in range(model.ngeom):
-        if model.geom_bodyid[g] == 0:
-            continue
-        size, c, rot = model.geom_size[g], data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)
-        t = model.geom_type[g]
-        if t == mujoco.mjtGeom.mjGEOM_BOX:
-            z = c[2] - np.abs(rot[2]) @ size
-        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            z = c[2] - abs(rot[2, 2]) * size[1] - size[0]
-        else:
-            z = c[2] - size[0]
-        low = min(low, float(z))
-    return low
+    g = np.flatnonzero(model.geom_bodyid != 0)
+    size, centre = model.geom_size[g], data.geom_xpos[g]
+    zrow = data.geom_xmat[g][:, 6:9]  # third row of each rotation: world z of the local axes
+    kind = model.geom_type[g]
+    box = centre[:, 2] - np.sum(np.abs(zrow) * size, axis=1)
+    capsule = centre[:, 2] - np.abs(zrow[:, 2]) * size[:, 1] - size[:, 0]
+    sphere = centre[:, 2] - size[:, 0]
+    low = np.where(kind == mujoco.mjtGeom.mjGEOM_BOX, box,
+                   np.where(kind == mujoco.mjtGeom.mjGEOM_CAPSULE, capsule, sphere))
+    return float(low.min()) if low.size else 0.0
 
 
 def make_reference(clip, humanoid, fps=POLICY_FPS):

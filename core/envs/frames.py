@@ -2,7 +2,7 @@
 character faces. Quaternions (w, x, y, z), batched over leading dimensions."""
 import numpy as np
 
-from ..rotations import quat_conj, quat_mul
+from ..rotations import quat_conj
 
 
 def heading_quat(q):
@@ -16,9 +16,10 @@ def heading_quat(q):
 
 
 def rotate(q, v):
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4)."""
-    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], axis=-1)
-    return quat_mul(quat_mul(q, qv), quat_conj(q))[..., 1:]
+    """Rotate vectors v (..., 3) by unit quaternions q (..., 4): v + 2w (u x v) + 2 u x (u x v)."""
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
 
 
 def inverse_rotate(q, v):
