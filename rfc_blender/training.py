@@ -135,11 +135,12 @@ def ensure_polling():
 
 
 def start(context, obj, action=None, frame_start=None, frame_end=None, mode="implicit", explicit_bodies=(),
-          preset="fast", minutes=10.0, iterations=None, seed=0, overrides=None, python=None):
+          preset="fast", minutes=10.0, iterations=None, seed=0, overrides=None, python=None, job_dir=None):
     """Export obj/action/frames into a new job, start the worker; returns the JobInfo at once.
 
     Raises RuntimeError (no interpreter) or ValueError (bad armature or range); nothing is
-    left on disk then.
+    left on disk then. job_dir: where the job goes (default a new folder in the jobs folder);
+    it must not exist yet or be empty.
     """
     if python is None:
         python, how = prefs.interpreter(context)
@@ -149,7 +150,13 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
         action = obj.animation_data.action
     clip = export.armature_to_clip(obj, action=action, frame_start=frame_start, frame_end=frame_end,
                                    scene=context.scene)
-    job_dir = jobs.new_job_dir(prefs.jobs_root(context), obj.name)
+    if job_dir is None:
+        job_dir = jobs.new_job_dir(prefs.jobs_root(context), obj.name)
+    else:
+        job_dir = os.path.abspath(job_dir)
+        if os.path.isdir(job_dir) and os.listdir(job_dir):
+            raise ValueError(f"{job_dir} already holds files: give a new folder (or resume that job)")
+        os.makedirs(job_dir, exist_ok=True)
     try:
         mocap.save_clip(clip, os.path.join(job_dir, "motion.npz"))
         scene = context.scene

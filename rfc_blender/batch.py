@@ -1,0 +1,287 @@
+"""RFC without a window: import, train (blocking), bake, preview, save.
+
+    blender -b [scene.blend] --python rfc_blender/batch.py -- COMMAND [ARGS] [+ COMMAND [ARGS] ...]
+    python rfc_blender/batch.py COMMAND [ARGS] [+ COMMAND [ARGS] ...]        (the bpy module)
+
+Commands run in order on one Blender file, separated by a lone `+`; the armature an
+`import` made and the job a `train` ran are what later commands use by default:
+
+    open FILE.blend                      open a .blend (with the bpy module; blender takes it as an argument)
+    import FILE [--asf ASF] [--fps F] [--no-mannequin]
+                                         a .bvh, or an .amc with its .asf, onto a new armature
+    train [--minutes M] [--mode implicit|explicit|off] [--explicit-bodies a,b] [--preset fast|paper]
+          [--armature NAME] [--action NAME] [--frames START-END] [--job-dir DIR] [--resume]
+          [--seed S] [--python PY] [--threads N]
+                                         export the motion and train, waiting for the worker and
+                                         printing a line per iteration
+    bake [--job-dir DIR] [--target copy|self] [--no-arrows] [--newtons-per-metre N] [--python PY]
+                                         the simulated motion as a new action, force arrows; prints metrics
+    preview [--job-dir DIR] [--out DIR] [--frames N] [--size WxH]
+                                         filmstrip.png of the baked result (Workbench) and learning_curve.png
+    save OUT.blend                       save the file
+
+Background mode has no timers or modal operators, so `train` waits for the worker itself.
+Exit status: 0 when every command worked; 1 with a message naming the problem otherwise;
+2 for a bad command line.
+
+Example:
+    blender -b -P rfc_blender/batch.py -- import 05_06.amc --asf 08.asf + train --minutes 5 \\
+        + bake + preview --out demo + save demo.blend
+"""
+import argparse
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+TINY = {"env": {"num_envs": 2, "num_threads": 1},
+        "ppo": {"samples_per_iter": 128, "minibatch_size": 64, "epochs": 1, "policy_hidden": [32], "value_hidden": [32]}}
+"""--tiny (hidden, for tests): a few hundred samples per iteration with tiny networks."""
+
+
+class BatchError(Exception):
+    """A command that cannot be carried out; its message is printed and the exit status is 1."""
+
+
+def command_line(argv=None):
+    """The batch arguments: after `--` under Blender, else everything after the script."""
+    argv = sys.argv if argv is None else argv
+    if "--" in argv:
+        return argv[argv.index("--") + 1:]
+    if argv and os.path.basename(argv[0]).startswith("batch"):
+        return argv[1:]
+    return []
+
+
+def split_commands(args):
+    out, cur = [], []
+    for a in args:
+        if a == "+":
+            if cur:
+                out.append(cur)
+            cur = []
+        else:
+            cur.append(a)
+    if cur:
+        out.append(cur)
+    return out
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="batch.py", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog=__doc__.split("\n\n", 1)[1])
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("open", help="open a .blend")
+    s.add_argument("file")
+    s = sub.add_parser("import", help="import a .bvh or .amc onto a new armature")
+    s.add_argument("file")
+    s.add_argument("--asf", default="")
+    s.add_argument("--fps", type=float, default=None, help="frame rate of an AMC (default 120)")
+    s.add_argument("--no-mannequin", action="store_true", help="no collision-shape meshes on the bones")
+    s = sub.add_parser("train", help="train RFC on an armature's motion (blocking)")
+    s.add_argument("--minutes", type=float, default=10.0)
+    s.add_argument("--mode", choices=("implicit", "explicit", "off"), default="implicit")
+    s.add_argument("--explicit-bodies", default="")
+    s.add_argument("--preset", choices=("fast", "paper"), default="fast")
+    s.add_argument("--armature", default="", help="armature object (default: the last imported, else the active)")
+    s.add_argument("--action", default="", help="action to train on (default: the armature's)")
+    s.add_argument("--frames", default="", help="START-END scene frames (default: the action's keys)")
+    s.add_argument("--job-dir", default="", help="the job folder (default: a new one in the jobs folder)")
+    s.add_argument("--resume", action="store_true", help="continue the job in --job-dir")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--python", default="", help="interpreter with mujoco and torch (default: auto-detected)")
+    s.add_argument("--threads", type=int, default=1)
+    s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
+    s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
+    s = sub.add_parser("bake", help="bake a trained job onto its armature")
+    s.add_argument("--job-dir", default="")
+    s.add_argument("--target", choices=("copy", "self"), default="copy")
+    s.add_argument("--no-arrows", action="store_true")
+    s.add_argument("--newtons-per-metre", type=float, default=200.0)
+    s.add_argument("--python", default="")
+    s = sub.add_parser("preview", help="filmstrip and learning-curve PNGs")
+    s.add_argument("--job-dir", default="")
+    s.add_argument("--out", default="", help="folder for the PNGs (default: the job folder)")
+    s.add_argument("--frames", type=int, default=5)
+    s.add_argument("--size", default="240x320")
+    s = sub.add_parser("save", help="save the .blend")
+    s.add_argument("file")
+    return p
+
+
+class Session:
+    """What the commands of one call share: the armature, the job, the baked copy."""
+
+    def __init__(self):
+        self.armature = None
+        self.job = None
+        self.baked = None
+
+
+def _python(args):
+    from rfc_blender import prefs
+
+    if getattr(args, "python", ""):
+        prefs.FALLBACK.python_path = args.python
+    python, how = prefs.interpreter()
+    if python is None:
+        raise BatchError(how)
+    return python
+
+
+def _job_dir(session, args):
+    path = args.job_dir or (session.job.job_dir if session.job else "")
+    if not path:
+        raise BatchError("no job: run `train` first in this call or give --job-dir")
+    if not os.path.isdir(path):
+        raise BatchError(f"{path}: no such job folder")
+    return os.path.abspath(path)
+
+
+def run_command(session, args):
+    import bpy
+
+    from rfc_blender import bake, jobs, prefs, preview, training
+
+    context = bpy.context
+    if args.command == "open":
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.file))
+        session.armature = None
+    elif args.command == "import":
+        path = os.path.abspath(args.file)
+        kwargs = {"filepath": path, "mannequin": not args.no_mannequin}
+        try:
+            if path.lower().endswith(".amc"):
+                kwargs["asf"] = os.path.abspath(args.asf) if args.asf else ""
+                if args.fps:
+                    kwargs["fps"] = args.fps
+                bpy.ops.rfc.import_amc(**kwargs)
+            else:
+                bpy.ops.rfc.import_bvh(**kwargs)
+        except RuntimeError as err:  # the operator's ERROR report
+            raise BatchError(str(err).replace("Error: ", "", 1).strip()) from None
+        session.armature = context.object
+        print(f"[rfc] imported {os.path.basename(path)} as '{session.armature.name}' "
+              f"({len(session.armature.data.bones)} bones)", flush=True)
+    elif args.command == "train":
+        python = _python(args)
+        prefs.FALLBACK.threads = max(1, args.threads)
+        if args.resume:
+            info = jobs.JobInfo(_job_dir(session, args))
+            if not info.can_resume:
+                raise BatchError(f"{info.job_dir}: nothing to resume ({info.state})")
+            training.JOBS[info.job_dir] = info
+            training.resume(context, info, python=python)
+        else:
+            obj = bpy.data.objects.get(args.armature) if args.armature else session.armature or context.object
+            if obj is None or obj.type != "ARMATURE":
+                raise BatchError(f"no armature {args.armature!r}" if args.armature else "no armature: import one first")
+            action = None
+            if args.action:
+                action = bpy.data.actions.get(args.action)
+                if action is None:
+                    raise BatchError(f"no action {args.action!r}")
+            start = end = None
+            if args.frames:
+                try:
+                    start, end = (int(v) for v in args.frames.split("-"))
+                except ValueError:
+                    raise BatchError(f"--frames {args.frames!r}: expected START-END") from None
+            try:
+                info = training.start(context, obj, action=action, frame_start=start, frame_end=end, mode=args.mode,
+                                      explicit_bodies=[b for b in args.explicit_bodies.split(",") if b],
+                                      preset=args.preset, minutes=args.minutes, iterations=args.iterations or None,
+                                      seed=args.seed, overrides=TINY if args.tiny else None, python=python,
+                                      job_dir=args.job_dir or None)
+            except (ValueError, RuntimeError, OSError) as err:
+                raise BatchError(str(err)) from None
+            session.armature = obj
+        session.job = info
+        print(f"[rfc] training {info.name} in {info.job_dir} (pid {info.pid})", flush=True)
+        try:
+            jobs.wait(info, on_progress=lambda i, r: print(jobs.progress_line(i, r), flush=True))
+        except KeyboardInterrupt:
+            jobs.cancel(info)
+            jobs.wait(info)
+        print(f"[rfc] {info.name}: {info.summary_line()}", flush=True)
+        if info.state != jobs.DONE:
+            raise BatchError(f"training {info.state}: {info.message or 'see ' + os.path.join(info.job_dir, jobs.LOG)}")
+    elif args.command == "bake":
+        job_dir = _job_dir(session, args)
+        python = _python(args) if jobs.result_is_stale(job_dir) else None
+        meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
+        obj = bpy.data.objects.get(meta.get("armature", "")) or session.armature
+        try:
+            dest, action, coll = bake.bake_job(context, job_dir, obj=obj, target=args.target.upper(),
+                                               arrows=not args.no_arrows, newtons_per_metre=args.newtons_per_metre,
+                                               python=python)
+        except (RuntimeError, ValueError, OSError) as err:
+            raise BatchError(str(err)) from None
+        session.baked, session.armature = dest, obj
+        print(f"[rfc] baked {os.path.basename(job_dir)} onto '{dest.name}' as '{action.name}'"
+              f"{', arrows in ' + repr(coll.name) if coll else ''}", flush=True)
+        print(f"[rfc] metrics {bake.job_metrics(job_dir)}", flush=True)
+    elif args.command == "preview":
+        job_dir = _job_dir(session, args)
+        out = os.path.abspath(args.out or job_dir)
+        os.makedirs(out, exist_ok=True)
+        try:
+            w, h = (int(v) for v in args.size.lower().split("x"))
+        except ValueError:
+            raise BatchError(f"--size {args.size!r}: expected WxH") from None
+        curve = preview.curve_png(job_dir, os.path.join(out, "learning_curve.png"))
+        print(f"[rfc] wrote {curve}", flush=True)
+        if not os.path.exists(os.path.join(job_dir, "result.npz")):
+            raise BatchError("no result to preview: run `bake` first")
+        reference = session.armature if session.baked is not None and session.baked != session.armature else None
+        strip = preview.filmstrip(context, job_dir, os.path.join(out, "filmstrip.png"), count=args.frames,
+                                  size=(w, h), reference=reference)
+        print(f"[rfc] wrote {strip}", flush=True)
+    elif args.command == "save":
+        path = os.path.abspath(args.file)
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False)
+        print(f"[rfc] saved {path}", flush=True)
+
+
+def setup():
+    """Import the add-on from this source tree and register it unless an installed copy already is."""
+    if sys.path and os.path.abspath(sys.path[0] or ".") == HERE:
+        sys.path.pop(0)  # run as a script: its own folder must not shadow packages with its module names
+    if ROOT not in sys.path:
+        sys.path.insert(0, ROOT)
+    import bpy
+    import rfc_blender
+
+    if not hasattr(bpy.types, "RFC_OT_train"):
+        rfc_blender.register()
+    return rfc_blender
+
+
+def main(argv=None):
+    args = command_line(argv)
+    p = parser()
+    if not args or args[0] in ("-h", "--help", "help"):
+        p.print_help()
+        return 0 if args else 2
+    commands = []
+    for words in split_commands(args):
+        try:
+            commands.append(p.parse_args(words))
+        except SystemExit as e:  # argparse printed the problem
+            return int(e.code or 0) or 2
+    setup()
+    session = Session()
+    for cmd in commands:
+        try:
+            run_command(session, cmd)
+        except BatchError as err:
+            print(f"[rfc] error in `{cmd.command}`: {err}", file=sys.stderr, flush=True)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""Pictures a headless run leaves behind: a filmstrip of a baked result and the learning curve.
+
+The filmstrip renders a handful of frames with the Workbench engine (it renders headless,
+on the CPU with a software GL, in about 2 s a frame) from a side camera that follows the
+simulated pelvis, and puts them side by side. Object colours tell the simulated mannequin
+(skin), the reference one (blue, the source armature with its own action) and the
+residual-force arrows (red) apart.
+"""
+import os
+import tempfile
+
+import bpy
+import numpy as np
+
+from . import bake, jobs, plot
+
+REFERENCE_COLOR = (0.35, 0.55, 0.9, 1.0)
+
+
+def _camera(scene, height, view):
+    """An orthographic camera looking horizontally along `view` (unit (2,))."""
+    cam_data = bpy.data.cameras.new("RFC_Preview_Camera")
+    cam_data.type = "ORTHO"
+    cam_data.ortho_scale = 1.5 * height
+    cam = bpy.data.objects.new("RFC_Preview_Camera", cam_data)
+    scene.collection.objects.link(cam)
+    cam.rotation_euler = (np.pi / 2, 0.0, float(np.arctan2(-view[0], view[1])))  # -Z of the camera along view
+    return cam
+
+
+def _view_direction(pelvis):
+    """Look at the motion from its side: perpendicular to the pelvis' travel (default +Y)."""
+    travel = pelvis[-1, :2] - pelvis[0, :2]
+    if np.linalg.norm(travel) < 0.2:
+        return np.array([0.0, 1.0])
+    t = travel / np.linalg.norm(travel)
+    return np.array([-t[1], t[0]])
+
+
+def _only_rfc_renders():
+    """Hide from the render everything but mannequins and force arrows; returns what to restore."""
+    from .mannequin import TAG
+
+    arrows = {o.name for c in bake.force_collections() for o in c.objects}
+    hidden = []
+    for o in bpy.data.objects:
+        if o.type == "MESH" and TAG not in o and o.name not in arrows and not o.hide_render:
+            o.hide_render = True
+            hidden.append(o.name)
+    return hidden
+
+
+def _read_png(path):
+    img = bpy.data.images.load(path, check_existing=False)
+    w, h = img.size
+    buf = np.empty(w * h * 4, np.float32)
+    img.pixels.foreach_get(buf)
+    bpy.data.images.remove(img)
+    return (np.clip(buf.reshape(h, w, 4)[::-1], 0, 1) * 255).astype(np.uint8)
+
+
+def filmstrip(context, job_dir, out_png, count=5, size=(240, 320), reference=None):
+    """Render `count` frames of the baked result of job_dir side by side into out_png; returns the path.
+
+    reference: the source armature object, drawn in blue (its mannequin), when given.
+    """
+    scene = context.scene
+    result = bake.load_result(job_dir)
+    meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
+    frames = bake.result_frames(result, meta, scene)
+    pick = np.unique(np.linspace(0, len(frames) - 1, max(1, count)).round().astype(int))
+    pos = result["body_pos"]
+    height = float(max(pos[..., 2].max() - min(pos[..., 2].min(), 0.0), 0.5)) + 0.2
+    saved = (scene.render.engine, scene.render.resolution_x, scene.render.resolution_y,
+             scene.render.resolution_percentage, scene.render.filepath, scene.camera, scene.frame_current)
+    view = _view_direction(pos[:, 0])
+    cam = _camera(scene, height, view)
+    hidden = _only_rfc_renders()
+    colors = {}
+    if reference is not None:
+        from .mannequin import mannequin_of
+
+        for o in mannequin_of(reference):
+            colors[o.name] = tuple(o.color)
+            o.color = REFERENCE_COLOR
+    tiles = []
+    try:
+        scene.render.engine = "BLENDER_WORKBENCH"
+        shading = scene.display.shading
+        shading.light, shading.color_type = "STUDIO", "OBJECT"
+        scene.render.resolution_x, scene.render.resolution_y = size
+        scene.render.resolution_percentage = 100
+        scene.render.image_settings.file_format = "PNG"
+        scene.camera = cam
+        with tempfile.TemporaryDirectory() as tmp:
+            for k in pick:
+                scene.frame_set(int(round(frames[k])))
+                pelvis = pos[k, 0]
+                cam.location = (float(pelvis[0] - 10 * view[0]), float(pelvis[1] - 10 * view[1]), 0.5 * height - 0.1)
+                path = os.path.join(tmp, f"tile_{k:05d}.png")
+                scene.render.filepath = path
+                bpy.ops.render.render(write_still=True)
+                tiles.append(_read_png(path))
+    finally:
+        bpy.data.objects.remove(cam)
+        (scene.render.engine, scene.render.resolution_x, scene.render.resolution_y,
+         scene.render.resolution_percentage, scene.render.filepath, scene.camera, frame) = saved
+        scene.frame_set(frame)
+        for name, color in colors.items():
+            bpy.data.objects[name].color = color
+        for name in hidden:
+            bpy.data.objects[name].hide_render = False
+    strip = np.concatenate(tiles, axis=1)
+    strip[:, [t * size[0] for t in range(1, len(tiles))]] = (20, 20, 20, 255)
+    plot.write_png(out_png, strip)
+    return out_png
+
+
+def curve_png(job_dir, out_png=None):
+    """The job's learning curve as a PNG (default: job_dir/learning_curve.png)."""
+    info = jobs.JobInfo(job_dir)
+    path = out_png or os.path.join(job_dir, jobs.CURVE_PNG)
+    plot.write_png(path, plot.curve_image(info.curve_points(), 480, 240))
+    return path
