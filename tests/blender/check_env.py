@@ -1,0 +1,49 @@
+"""Preferences: 'Check training environment' reports, 'Install training environment' refuses
+without online access and installs from a local wheel folder into the extension's user folder.
+
+usage: python check_env.py WHEEL_DIR
+"""
+import os
+import subprocess
+import sys
+
+import common
+
+
+def call(op, **kwargs):
+    try:
+        return sorted(op(**kwargs)), ""
+    except RuntimeError as err:  # the operator's ERROR report
+        return ["CANCELLED"], str(err)
+
+
+def main(wheel_dir):
+    import bpy
+
+    common.use_source_tree()
+    from rfc_blender import jobs, prefs
+
+    out = {"online_access": bpy.app.online_access}
+    prefs.FALLBACK.python_path = "/nonexistent/python3"
+    out["bogus"] = prefs.check_environment()
+    prefs.FALLBACK.python_path = ""
+    out["auto"] = prefs.check_environment()
+    assert bpy.ops.rfc.check_environment() == {"FINISHED"}
+    out["refused"] = call(bpy.ops.rfc.install_environment)
+    out["venv_after_refusal"] = os.path.exists(prefs.venv_dir())
+    prefs.FALLBACK.wheel_dir = wheel_dir
+    out["install"] = call(bpy.ops.rfc.install_environment, packages="rfc_tiny_pkg==0.1")
+    out["install_state"] = prefs.INSTALL["state"]
+    venv_py = jobs.venv_python(prefs.venv_dir())
+    out["venv_in_user_dir"] = venv_py.startswith(prefs.user_dir())
+    proc = subprocess.run([venv_py, "-c", "import rfc_tiny_pkg; print(rfc_tiny_pkg.VALUE)"], capture_output=True,
+                          text=True)
+    out["tiny_value"] = proc.stdout.strip()
+    prefs.FALLBACK.python_path = venv_py
+    out["venv_check"] = prefs.check_environment()
+    out["commands"] = prefs.install_commands("/v", wheel_dir="/w", dry_run=True)[1]
+    common.result(**out)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

@@ -1,0 +1,37 @@
+"""Preferences (bpy, own process): the environment check says what is missing and how to fix
+it; the installer honours Blender's Online Access and installs from a local wheel folder."""
+import zipfile
+
+from blender.runner import run_script
+
+
+def tiny_wheel(folder):
+    """A minimal pure-Python wheel `rfc_tiny_pkg 0.1` (what pip needs: code, METADATA, WHEEL, RECORD)."""
+    folder.mkdir()
+    info = "rfc_tiny_pkg-0.1.dist-info"
+    files = {"rfc_tiny_pkg/__init__.py": "VALUE = 42\n",
+             f"{info}/METADATA": "Metadata-Version: 2.1\nName: rfc_tiny_pkg\nVersion: 0.1\n",
+             f"{info}/WHEEL": "Wheel-Version: 1.0\nGenerator: test\nRoot-Is-Purelib: true\nTag: py3-none-any\n"}
+    files[f"{info}/RECORD"] = "".join(f"{name},,\n" for name in files) + f"{info}/RECORD,,\n"
+    with zipfile.ZipFile(folder / "rfc_tiny_pkg-0.1-py3-none-any.whl", "w") as zf:
+        for name, text in files.items():
+            zf.writestr(name, text)
+    return folder
+
+
+def test_check_and_install_environment(tmp_path):
+    wheels = tiny_wheel(tmp_path / "wheels")
+    out = run_script("check_env.py", wheels, user_dir=tmp_path, timeout=300)
+    assert not out["bogus"]["ok"] and "not an executable" in out["bogus"]["message"]
+    assert any("Install training environment" in line for line in out["bogus"]["lines"]), "says how to fix it"
+    assert out["auto"]["ok"] and out["auto"]["how"] == "Blender's own Python"
+    assert out["online_access"] is False  # the bpy module runs with online access off
+    assert out["refused"][0] == ["CANCELLED"] and "Online access is disabled" in out["refused"][1]
+    assert not out["venv_after_refusal"]
+    assert out["install"][0] == ["FINISHED"], out["install"]
+    assert out["install_state"] == "done" and out["venv_in_user_dir"] and out["tiny_value"] == "42"
+    check = out["venv_check"]
+    assert not check["ok"] and check["missing"] == ["numpy", "mujoco", "torch"]
+    assert "lacks numpy, mujoco, torch" in check["message"] and "mujoco==3.3.7" in check["message"]
+    assert out["commands"][-3:] == ["mujoco==3.3.7", "torch==2.13.0", "numpy==1.26.4"]
+    assert ["--no-index", "--find-links", "/w"] == out["commands"][5:8] and "--dry-run" in out["commands"]
