@@ -15,4 +15,5 @@ def test_train_cancel_resume_done(tmp_path):
     assert out["rescanned"] == [[True, "done"]]
     assert "lacks the module 'torch'" in out["bare_message"]
     assert out["ghost"][0] == "failed" and "died" in out["ghost"][1]
+    assert {"progress", "operator", "prop"} <= set(out["drawn"]), "the panels draw with jobs in every state"
     assert out["check_ok"] and "torch" in out["check_lines"][0]

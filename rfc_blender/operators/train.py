@@ -79,6 +79,40 @@ class RFC_OT_cancel_job(_JobOperator, bpy.types.Operator):
         return {"FINISHED"}
 
 
+class RFC_OT_watch_job(_JobOperator, bpy.types.Operator):
+    """Follow the job in the status bar until it ends; Esc cancels the training (it checkpoints)"""
+
+    bl_idname = "rfc.watch_job"
+    bl_label = "Watch (Esc Cancels)"
+
+    _timer = None
+
+    def invoke(self, context, _event):
+        info = self.info(context)
+        if info is None or info.state in jobs.FINAL:
+            self.report({"WARNING"}, "that job is not running")
+            return {"CANCELLED"}
+        self.job_dir = info.job_dir
+        self._timer = context.window_manager.event_timer_add(training.POLL_S, window=context.window)
+        context.window_manager.modal_handler_add(self)
+        self.report({"INFO"}, f"Watching {info.name}: Esc cancels it")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        info = self.info(context)
+        if event.type == "ESC" and event.value == "PRESS":
+            training.cancel(info)
+            self.report({"WARNING"}, f"Cancelling {info.name} (saving a checkpoint)")
+            return self._finish(context)
+        if event.type == "TIMER" and (info is None or info.state in jobs.FINAL):
+            return self._finish(context)
+        return {"PASS_THROUGH"}
+
+    def _finish(self, context):
+        context.window_manager.event_timer_remove(self._timer)
+        return {"FINISHED"}
+
+
 class RFC_OT_resume_job(_JobOperator, bpy.types.Operator):
     """Continue a cancelled or failed job from its last checkpoint"""
 
@@ -174,5 +208,5 @@ class RFC_OT_bake(_JobOperator, bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (RFC_OT_train, RFC_OT_cancel_job, RFC_OT_resume_job, RFC_OT_select_job, RFC_OT_refresh_jobs,
+CLASSES = (RFC_OT_train, RFC_OT_cancel_job, RFC_OT_watch_job, RFC_OT_resume_job, RFC_OT_select_job, RFC_OT_refresh_jobs,
            RFC_OT_show_curve, RFC_OT_bake)

@@ -93,6 +93,7 @@ class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
                               emboss=active)
             op.job_dir = info.job_dir
             if info.state in ("running", "starting"):
+                row.operator("rfc.watch_job", text="", icon="HIDE_OFF").job_dir = info.job_dir
                 row.operator("rfc.cancel_job", text="", icon="CANCEL").job_dir = info.job_dir
             if info.can_resume:
                 row.operator("rfc.resume_job", text="", icon="PLAY").job_dir = info.job_dir
