@@ -13,6 +13,11 @@ from .engine import mocap
 
 SOURCE_PROP = "rfc_source"
 """Custom property on the armature object: the file it was imported from."""
+FPS_PROP = "rfc_fps"
+"""Custom property on the armature object: clip frames per second (one key per clip frame)."""
+IMPORT_PROP = "rfc_import"
+"""Custom property on the armature object: JSON of how the file was read (asf, up_axis, units,
+fps, frame_start, action), so training can use the original file."""
 
 
 def _unique_bone_names(joints):
@@ -104,6 +109,7 @@ def build_armature(context, clip, name=None, frame_start=1, set_scene=True):
         rest_rot, rest_heads = _build_bones(context, obj, clip, names)
         action = _write_action(obj, clip, names, rest_rot, rest_heads, frame_start)
         obj[SOURCE_PROP] = clip.source
+        obj[FPS_PROP] = float(clip.fps)
         obj.show_in_front = True
         if set_scene:
             set_scene_timing(context.scene, clip.fps, frame_start, clip.frames)

@@ -41,9 +41,11 @@ def ensure_result(job_dir, python):
 
 
 def result_frames(result, meta, scene):
-    """Scene frame of each result frame: the job's first frame, stepped at the scene's rate."""
+    """Scene frame of each result frame: the job's first frame, stepped at the rate of the
+    motion's keys (the scene's rate for an exported motion; the clip's, one key per clip frame,
+    for an imported file)."""
     fps = float(result["fps"])
-    scene_fps = scene.render.fps / scene.render.fps_base
+    scene_fps = float(meta.get("key_fps") or scene.render.fps / scene.render.fps_base)
     start = float(meta.get("frame_start", scene.frame_start))
     return start + np.arange(result["body_pos"].shape[0]) * (scene_fps / fps)
 

@@ -10,7 +10,7 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
     import FILE [--asf ASF] [--fps F] [--no-mannequin]
                                          a .bvh, or an .amc with its .asf, onto a new armature
     train [--minutes M] [--mode implicit|explicit|off] [--explicit-bodies a,b] [--preset fast|paper]
-          [--armature NAME] [--action NAME] [--frames START-END] [--job-dir DIR] [--resume]
+          [--armature NAME] [--action NAME] [--frames START-END] [--from-file] [--job-dir DIR] [--resume]
           [--seed S] [--python PY] [--threads N]
                                          export the motion and train, waiting for the worker and
                                          printing a line per iteration
@@ -88,6 +88,8 @@ def parser():
     s.add_argument("--armature", default="", help="armature object (default: the last imported, else the active)")
     s.add_argument("--action", default="", help="action to train on (default: the armature's)")
     s.add_argument("--frames", default="", help="START-END scene frames (default: the action's keys)")
+    s.add_argument("--from-file", action="store_true",
+                   help="train on the file the armature was imported from (whole, its own joint layout)")
     s.add_argument("--job-dir", default="", help="the job folder (default: a new one in the jobs folder)")
     s.add_argument("--resume", action="store_true", help="continue the job in --job-dir")
     s.add_argument("--seed", type=int, default=0)
@@ -194,7 +196,7 @@ def run_command(session, args):
                                       explicit_bodies=[b for b in args.explicit_bodies.split(",") if b],
                                       preset=args.preset, minutes=args.minutes, iterations=args.iterations or None,
                                       seed=args.seed, overrides=TINY if args.tiny else None, python=python,
-                                      job_dir=args.job_dir or None)
+                                      job_dir=args.job_dir or None, from_file=args.from_file)
             except (ValueError, RuntimeError, OSError) as err:
                 raise BatchError(str(err)) from None
             session.armature = obj

@@ -11,6 +11,11 @@ PRESETS = (
     ("fast", "Fast", "Small batches and nets for a budget of minutes on a few cores"),
     ("paper", "Paper", "The paper's PPO settings (50,000 samples per iteration; days of training)"),
 )
+SOURCES = (
+    ("ARMATURE", "Armature Motion", "Export what the armature plays (any armature, action and frame range)"),
+    ("FILE", "Original File", "Train on the file the armature was imported from, whole, with its own joint "
+                              "layout and limits (e.g. the paper's 38-DoF CMU humanoid)"),
+)
 TARGETS = (
     ("COPY", "New Armature", "Bake onto a new object named after the armature (the original keeps its action)"),
     ("SELF", "This Armature", "Give the armature itself a new action"),
@@ -32,6 +37,7 @@ class RFCSettings(bpy.types.PropertyGroup):
                               description="Armature to train on (empty: the active object)")
     action: PointerProperty(name="Action", type=bpy.types.Action,
                             description="Motion to imitate (empty: the armature's current action)")
+    motion_source: EnumProperty(name="Motion", items=SOURCES, default="ARMATURE")
     use_custom_range: BoolProperty(name="Custom Frame Range", default=False,
                                    description="Train on a part of the action (off: all its keys)")
     frame_start: IntProperty(name="Start", default=1)

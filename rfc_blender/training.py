@@ -14,6 +14,7 @@ import bpy.utils.previews
 from bpy.app.handlers import persistent
 
 from . import export, jobs, prefs
+from .armature_build import FPS_PROP, IMPORT_PROP, SOURCE_PROP
 from .engine import mocap
 
 JOBS = {}
@@ -135,12 +136,14 @@ def ensure_polling():
 
 
 def start(context, obj, action=None, frame_start=None, frame_end=None, mode="implicit", explicit_bodies=(),
-          preset="fast", minutes=10.0, iterations=None, seed=0, overrides=None, python=None, job_dir=None):
+          preset="fast", minutes=10.0, iterations=None, seed=0, overrides=None, python=None, job_dir=None,
+          from_file=False):
     """Export obj/action/frames into a new job, start the worker; returns the JobInfo at once.
 
     Raises RuntimeError (no interpreter) or ValueError (bad armature or range); nothing is
     left on disk then. job_dir: where the job goes (default a new folder in the jobs folder);
-    it must not exist yet or be empty.
+    it must not exist yet or be empty. from_file: train on the file an RFC-imported armature
+    came from (whole, with its own joint layout) instead of exporting the armature's motion.
     """
     if python is None:
         python, how = prefs.interpreter(context)
@@ -148,8 +151,10 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
             raise RuntimeError(how)
     if action is None and obj is not None and obj.animation_data:
         action = obj.animation_data.action
-    clip = export.armature_to_clip(obj, action=action, frame_start=frame_start, frame_end=frame_end,
-                                   scene=context.scene)
+    source = _source_file(obj) if from_file else None
+    if source is None:
+        clip = export.armature_to_clip(obj, action=action, frame_start=frame_start, frame_end=frame_end,
+                                       scene=context.scene)
     if job_dir is None:
         job_dir = jobs.new_job_dir(prefs.jobs_root(context), obj.name)
     else:
@@ -158,15 +163,21 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
             raise ValueError(f"{job_dir} already holds files: give a new folder (or resume that job)")
         os.makedirs(job_dir, exist_ok=True)
     try:
-        mocap.save_clip(clip, os.path.join(job_dir, "motion.npz"))
         scene = context.scene
-        start_frame = frame_start if frame_start is not None else export.action_frame_range(action)[0] if action \
-            else scene.frame_start
+        if source is None:
+            mocap.save_clip(clip, os.path.join(job_dir, "motion.npz"))
+            start_frame = frame_start if frame_start is not None else export.action_frame_range(action)[0] \
+                if action else scene.frame_start
+            clip_file, file_keys = "motion.npz", {}
+        else:
+            clip_file, file_keys, start_frame = source
+        scene_fps = scene.render.fps / scene.render.fps_base
         meta = {"armature": obj.name, "action": action.name if action else "", "frame_start": int(start_frame),
-                "frames": clip.frames, "scene_fps": scene.render.fps / scene.render.fps_base,
-                "blend": bpy.data.filepath, "python": python}
-        config = jobs.job_config("motion.npz", mode=mode, explicit_bodies=explicit_bodies, preset=preset,
+                "scene_fps": scene_fps, "key_fps": float(obj.get(FPS_PROP, scene_fps)) if source else scene_fps, "blend": bpy.data.filepath,
+                "python": python, "motion": "file" if source else "armature"}
+        config = jobs.job_config(clip_file, mode=mode, explicit_bodies=explicit_bodies, preset=preset,
                                  minutes=minutes, iterations=iterations, seed=seed, overrides=overrides)
+        config.update(file_keys)
         config.setdefault("env", {}).setdefault("num_threads", prefs.get(context).threads)
         jobs.write_job(job_dir, config, meta)
         jobs.launch(job_dir, python, threads=prefs.get(context).threads)
@@ -179,6 +190,21 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
     JOBS[info.job_dir] = info
     ensure_polling()
     return info
+
+
+def _source_file(obj):
+    """(clip path, config keys, first scene frame) of the file an RFC import read, or ValueError."""
+    import json
+
+    path = obj.get(SOURCE_PROP, "")
+    if not path or not os.path.isfile(path):
+        raise ValueError(f"'{obj.name}' was not imported from a file that still exists ({path or 'none'}): "
+                         "train on the armature's motion instead")
+    how = json.loads(obj.get(IMPORT_PROP, "{}") or "{}")
+    keys = {k: how[k] for k in ("up_axis", "units", "fps") if how.get(k) not in (None, "", "auto")}
+    if how.get("asf"):
+        keys["asf"] = how["asf"]
+    return path, keys, int(how.get("frame_start", 1))
 
 
 def resume(context, info, python=None):

@@ -14,6 +14,8 @@ def test_train_cancel_resume_done(tmp_path):
     assert out["fraction_done"] == 1.0 and out["curve_image"] == [320, 160]
     assert out["rescanned"] == [[True, "done"]]
     assert "lacks the module 'torch'" in out["bare_message"]
+    assert out["from_file_clip"].endswith("walk.bvh") and "motion.npz" not in out["from_file_files"]
+    assert out["from_file_meta"]["motion"] == "file" and out["from_file_meta"]["key_fps"] == 30.0
     assert out["ghost"][0] == "failed" and "died" in out["ghost"][1]
     assert {"progress", "operator", "prop"} <= set(out["drawn"]), "the panels draw with jobs in every state"
     assert out["check_ok"] and "torch" in out["check_lines"][0]

@@ -1,4 +1,5 @@
 """File > Import > Motion Capture for RFC (.bvh) and (.asf/.amc): a file -> an armature."""
+import json
 import os
 
 import bpy
@@ -54,6 +55,10 @@ class _ImportMocap(ImportHelper):
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
         start, end = obj.animation_data.action.frame_range
+        asf = kwargs.get("asf") or (mocap.find_asf(self.filepath) if self.filepath.lower().endswith(".amc") else "")
+        obj[armature_build.IMPORT_PROP] = json.dumps({
+            "asf": os.path.abspath(asf) if asf else "", "up_axis": self.up_axis, "units": self.units,
+            "fps": kwargs.get("fps"), "frame_start": self.frame_start, "action": obj.animation_data.action.name})
         extra = ""
         if self.mannequin:
             try:

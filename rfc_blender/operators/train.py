@@ -44,6 +44,7 @@ class RFC_OT_train(bpy.types.Operator):
                       overrides=json.loads(self.overrides) if self.overrides else None)
         if s.use_custom_range:
             kwargs.update(frame_start=s.frame_start, frame_end=s.frame_end)
+        kwargs["from_file"] = s.motion_source == "FILE"
         try:
             info = training.start(context, obj, **kwargs)
         except (RuntimeError, ValueError, MocapFormatError, OSError) as err:

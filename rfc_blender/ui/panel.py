@@ -55,9 +55,14 @@ class VIEW3D_PT_rfc_train(bpy.types.Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         layout.prop(s, "armature")
-        layout.prop(s, "action")
-        layout.prop(s, "use_custom_range")
-        if s.use_custom_range:
+        obj = s.armature or context.object
+        if obj is not None and obj.get(SOURCE_PROP):
+            layout.prop(s, "motion_source")
+        from_file = s.motion_source == "FILE" and obj is not None and obj.get(SOURCE_PROP)
+        if not from_file:
+            layout.prop(s, "action")
+            layout.prop(s, "use_custom_range")
+        if s.use_custom_range and not from_file:
             row = layout.row(align=True)
             row.prop(s, "frame_start")
             row.prop(s, "frame_end")

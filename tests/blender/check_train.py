@@ -105,9 +105,13 @@ def main(workdir):
         f.write("#!/bin/sh\nexec %s -S -c \"import sys; sys.path[:] = [p for p in sys.path if 'site-packages' not in p]; "
                 "import torch\" \"$@\"\n" % sys.executable)
     os.chmod(bare, 0o755)
-    bad = training.start(bpy.context, obj, iterations=1, overrides=TINY, python=bare)
+    bad = training.start(bpy.context, obj, iterations=1, overrides=TINY, python=bare, from_file=True)
     poll_until(training, bad, lambda i: i.state == jobs.FAILED, timeout=60)
     out["bare_message"] = bad.message
+    with open(os.path.join(bad.job_dir, jobs.JOB_CONFIG)) as f:
+        out["from_file_clip"] = json.load(f)["clip"]
+    out["from_file_files"] = sorted(os.listdir(bad.job_dir))
+    out["from_file_meta"] = bad.meta
 
     # A worker killed while running (status still 'running', pid gone).
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
