@@ -15,6 +15,8 @@ import numpy as np
 from . import bake, jobs, plot
 
 REFERENCE_COLOR = (0.35, 0.55, 0.9, 1.0)
+TILT = 0.25
+"""Radians the preview camera looks down."""
 
 
 def _camera(scene, height, view):
@@ -24,7 +26,8 @@ def _camera(scene, height, view):
     cam_data.ortho_scale = 1.5 * height
     cam = bpy.data.objects.new("RFC_Preview_Camera", cam_data)
     scene.collection.objects.link(cam)
-    cam.rotation_euler = (np.pi / 2, 0.0, float(np.arctan2(-view[0], view[1])))  # -Z of the camera along view
+    # -Z of the camera along view, tilted down by TILT so the floor shows
+    cam.rotation_euler = (np.pi / 2 - TILT, 0.0, float(np.arctan2(-view[0], view[1])))
     return cam
 
 
@@ -35,6 +38,18 @@ def _view_direction(pelvis):
         return np.array([0.0, 1.0])
     t = travel / np.linalg.norm(travel)
     return np.array([-t[1], t[0]])
+
+
+def _floor(scene, pos):
+    """A temporary grey floor at z = 0 (the simulation's) under the whole motion."""
+    lo, hi = pos[..., :2].min(axis=(0, 1)) - 2.0, pos[..., :2].max(axis=(0, 1)) + 2.0
+    mesh = bpy.data.meshes.new("RFC_Preview_Floor")
+    mesh.from_pydata([(lo[0], lo[1], 0.0), (hi[0], lo[1], 0.0), (hi[0], hi[1], 0.0), (lo[0], hi[1], 0.0)], [],
+                     [(0, 1, 2, 3)])
+    floor = bpy.data.objects.new("RFC_Preview_Floor", mesh)
+    floor.color = (0.55, 0.55, 0.55, 1.0)
+    scene.collection.objects.link(floor)
+    return floor
 
 
 def _only_rfc_renders():
@@ -76,6 +91,7 @@ def filmstrip(context, job_dir, out_png, count=5, size=(240, 320), reference=Non
     view = _view_direction(pos[:, 0])
     cam = _camera(scene, height, view)
     hidden = _only_rfc_renders()
+    floor = _floor(scene, pos)
     colors = {}
     if reference is not None:
         from .mannequin import mannequin_of
@@ -96,13 +112,18 @@ def filmstrip(context, job_dir, out_png, count=5, size=(240, 320), reference=Non
             for k in pick:
                 scene.frame_set(int(round(frames[k])))
                 pelvis = pos[k, 0]
-                cam.location = (float(pelvis[0] - 10 * view[0]), float(pelvis[1] - 10 * view[1]), 0.5 * height - 0.1)
+                look = np.array([view[0] * np.cos(TILT), view[1] * np.cos(TILT), -np.sin(TILT)])
+                target = np.array([pelvis[0], pelvis[1], 0.5 * height - 0.2])
+                cam.location = tuple(map(float, target - 10.0 * look))
                 path = os.path.join(tmp, f"tile_{k:05d}.png")
                 scene.render.filepath = path
                 bpy.ops.render.render(write_still=True)
                 tiles.append(_read_png(path))
     finally:
         bpy.data.objects.remove(cam)
+        mesh = floor.data
+        bpy.data.objects.remove(floor)
+        bpy.data.meshes.remove(mesh)
         (scene.render.engine, scene.render.resolution_x, scene.render.resolution_y,
          scene.render.resolution_percentage, scene.render.filepath, scene.camera, frame) = saved
         scene.frame_set(frame)
