@@ -110,6 +110,16 @@ def _arrow_mesh():
     return mesh
 
 
+def force_labels(result, job_dir=""):
+    """What each residual force acts on: the root body (implicit), the explicit bodies in order."""
+    m = result["residual_force"].shape[1]
+    if str(result.get("residual_mode", "implicit")) != "explicit":
+        return [result["body_names"][0]] * m
+    cfg = jobs._read_json(os.path.join(job_dir, "config.json")) if job_dir else None
+    names = list(((cfg or {}).get("env") or {}).get("explicit_bodies") or [])
+    return names if len(names) == m else [f"explicit body {k}" for k in range(m)]
+
+
 def bake_arrows(context, result, frames, name, newtons_per_metre=DEFAULT_N_PER_M, job_dir=""):
     """A collection of one keyed arrow object per residual force; returns it (None when there are none)."""
     force, point = result["residual_force"], result["residual_point"]
@@ -119,11 +129,10 @@ def bake_arrows(context, result, frames, name, newtons_per_metre=DEFAULT_N_PER_M
     coll = bpy.data.collections.new(f"RFC Forces {name}")
     context.scene.collection.children.link(coll)
     coll[FORCES_TAG] = job_dir
-    mode = str(result.get("residual_mode", "implicit"))
-    bodies = result["body_names"]
+    labels = force_labels(result, job_dir)
     mesh = _arrow_mesh()
     for m in range(force.shape[1]):
-        label = bodies[0] if mode != "explicit" else f"body{m}"
+        label = labels[m]
         obj = bpy.data.objects.new(f"RFC_Force_{name}_{m}", mesh)
         obj["rfc_force"] = label
         obj.color = (1.0, 0.15, 0.1, 1.0)

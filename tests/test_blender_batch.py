@@ -20,7 +20,7 @@ def batch(tmp_path, *args, timeout=240):
 def test_batch_end_to_end(tmp_path):
     bvh = write_walk_bvh(tmp_path / "walk.bvh", frames=60)
     job, out, blend = tmp_path / "job", tmp_path / "pngs", tmp_path / "demo.blend"
-    proc = batch(tmp_path, "import", bvh, "+", "train", "--iterations", 2, "--tiny", "--job-dir", job,
+    proc = batch(tmp_path, "import", bvh, "+", "train", "--iterations", 2, "--tiny", "--job-dir", job, "--mode", "explicit",
                  "+", "bake", "+", "preview", "--frames", 2, "--size", "96x128", "--out", out, "+", "save", blend)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     lines = [s for s in proc.stdout.splitlines() if s.startswith("[rfc]")]
@@ -35,6 +35,7 @@ def test_batch_end_to_end(tmp_path):
     saved = run_script("check_saved.py", blend, user_dir=tmp_path)
     assert saved["baked"] == ["walk_RFC"] and "walk_RFC_job" in saved["actions"]
     assert saved["force_collections"] == ["RFC Forces job"] and saved["mannequins"] >= 2 * 16
+    assert saved["arrows"] == 3, "explicit mode: one arrow per body (the pelvis and both feet by default)"
 
 
 def test_batch_help_and_errors(tmp_path):

@@ -9,6 +9,7 @@ def test_train_cancel_resume_done(tmp_path):
     assert out["train_returned_s"] < 5, "Train RFC must not wait for the worker"
     assert {"job.json", "motion.npz", "blender.json", "worker.pid"} <= set(out["files"])
     assert 0 < out["fraction_running"] < 1 and out["eta"] is not None and "ETA" in out["summary"]
+    assert out["rescanned_running"] == ["running"], "a running job is found again from disk"
     assert out["after_cancel"] == "cancelled" and out["can_resume"] and out["curve_png"]
     assert out["iterations"] == list(range(1, 31)), "resume keeps counting"
     assert out["fraction_done"] == 1.0 and out["curve_image"] == [320, 160]

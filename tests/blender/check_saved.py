@@ -16,7 +16,8 @@ def main(path):
         actions=sorted(a.name for a in bpy.data.actions),
         baked=[o.name for o in bpy.data.objects if "rfc_job" in o],
         force_collections=[c.name for c in bpy.data.collections if "rfc_forces" in c],
-        mannequins=len([o for o in bpy.data.objects if "rfc_mannequin" in o]))
+        mannequins=len([o for o in bpy.data.objects if "rfc_mannequin" in o]),
+        arrows=len([o for o in bpy.data.objects if "rfc_force" in o]))
 
 
 if __name__ == "__main__":

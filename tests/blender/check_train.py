@@ -81,6 +81,11 @@ def main(workdir):
     out["fraction_running"] = info.fraction
     out["eta"] = info.eta_s
     out["summary"] = info.summary_line()
+    # Reopening Blender while it runs: a fresh registry finds the running job by its pid.
+    training.JOBS.clear()
+    again = [j for j in training.scan() if j.name == info.name]
+    out["rescanned_running"] = [j.state for j in again]
+    info = again[0]
     assert bpy.ops.rfc.cancel_job(job_dir=info.job_dir) == {"FINISHED"}
     poll_until(training, info, lambda i: i.state in jobs.FINAL)
     out["after_cancel"] = info.state
