@@ -31,17 +31,20 @@ def curve_previews():
 
 
 def curve_icon(info):
-    """icon_id of the job's learning curve (re-read from its PNG when the curve changed)."""
-    if bpy.app.background:
-        return 0
-    pcoll = curve_previews()
-    key = info.job_dir
+    """icon_id of the job's learning curve, re-read from its PNG whenever the curve changed.
+
+    A preview collection cannot reload a key, so each version of the curve gets a new key
+    (and a new icon id, which makes the panel redraw it); the previous one is released.
+    """
     png = os.path.join(info.job_dir, jobs.CURVE_PNG)
     if not os.path.exists(png):
         return 0
-    if getattr(info, "_icon_version", None) != info.curve_version or key not in pcoll:
+    pcoll = curve_previews()
+    key = f"{info.job_dir}|{info.curve_version}"
+    if key not in pcoll:
+        for old in [k for k in pcoll.keys() if k.startswith(info.job_dir + "|")]:
+            del pcoll[old]
         pcoll.load(key, png, "IMAGE", force_reload=True)
-        info._icon_version = info.curve_version
     return pcoll[key].icon_id
 
 

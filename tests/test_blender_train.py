@@ -12,6 +12,8 @@ def test_train_cancel_resume_done(tmp_path):
     assert out["rescanned_running"] == ["running"], "a running job is found again from disk"
     assert out["after_cancel"] == "cancelled" and out["can_resume"] and out["curve_png"]
     assert out["iterations"] == list(range(1, 31)), "resume keeps counting"
+    (first,), (second,) = out["preview_keys"]  # a new preview per curve version, the old one released
+    assert first != second
     assert out["fraction_done"] == 1.0 and out["curve_image"] == [320, 160]
     assert out["rescanned"] == [[True, "done"]]
     assert "lacks the module 'torch'" in out["bare_message"]

@@ -96,6 +96,12 @@ def main(workdir):
     poll_until(training, info, lambda i: i.state == jobs.DONE)
     out["iterations"] = [r["iteration"] for r in info.records]
     out["fraction_done"] = info.fraction
+    keys = []
+    for _ in range(2):  # icon ids are 0 in background mode (no previews are drawn): check the keys
+        training.curve_icon(info)
+        keys.append([k for k in training.curve_previews().keys() if k.startswith(info.job_dir)])
+        info.curve_version += 1
+    out["preview_keys"] = keys
     img = training.curve_image(info)
     out["curve_image"] = list(img.size)
 
