@@ -89,7 +89,7 @@ def test_implicit_upward_force_lifts_the_root(problem):
     env.reset(seed=0)
     weight = problem[0].mass_kg * 9.81
     up = np.zeros(6)
-    up[2] = 2 * weight / env.config.residual_scale  # twice the body weight, upwards
+    up[2] = 2 * weight / env.residual.scale  # twice the body weight, upwards
     (pushed, free), _ = _root_after(env, up)
     assert pushed[2] > free[2] + 0.05
 
@@ -100,11 +100,11 @@ def test_explicit_force_off_centre_makes_the_matching_torque(problem):
     env.reset_at(0, 10, noise=False)
     state = env._gather(bodies_only=True)
     a = np.zeros((2, 6))
-    a[:, 0:3] = [1.0, 0.0, 0.0]        # 100 N along the body's x
+    a[:, 0:3] = [1.0, 0.0, 0.0]        # one unit of force along the body's x
     a[:, 3:6] = [0.0, 0.0, 1.0]        # applied contact_range above the body origin
     w = env.residual.wrenches(a, state["qpos"][:, 3:7], state["xpos"][:, :1], state["xmat"][:, :1], state["xipos"][:, :1])
     xmat = state["xmat"][0, 0]
-    f_world = xmat @ np.array([100.0, 0, 0])
+    f_world = xmat @ np.array([env.residual.scale, 0, 0])
     p_world = state["xpos"][0, 0] + xmat @ np.array([0, 0, env.config.contact_range_m])
     assert np.allclose(w["force"][0, 0], f_world)
     assert np.allclose(w["xfrc"][0, 0, 3:], np.cross(p_world - state["xipos"][0, 0], f_world))
@@ -146,3 +146,24 @@ def test_fall_ends_the_episode(problem):
         _, _, done, info = env.step(down)
         fell |= bool(info["fell"].any() and done[info["fell"]].all())
     assert fell
+
+
+def test_residual_dimensions_can_explore_wider(problem):
+    from core.ppo.config import ppo_config
+    from core.ppo.trainer import PPO
+
+    env = make(problem, residual_mode="implicit", residual_log_std=-1.0)
+    stds = env.action_log_std(-2.3)
+    assert stds == [-2.3] * env.nh + [-1.0] * 6
+    ppo = PPO(env.obs_dim, env.act_dim, ppo_config("fast"), log_std=stds)
+    assert np.allclose(ppo.policy.log_std.numpy(), stds)
+    assert make(problem).action_log_std(-2.3) == [-2.3] * (32 + 6)
+
+
+def test_residual_scale_defaults_to_body_weight_and_regularizer_uses_newtons(problem):
+    env = make(problem, residual_mode="implicit")
+    assert env.residual.scale == pytest.approx(problem[0].mass_kg * 9.81)
+    one_unit = np.zeros((1, 6))
+    one_unit[0, 2] = 1.0
+    # Regularized in units of 100 N whatever the action scale.
+    assert env.residual.regularized(one_unit)[0, 2] == pytest.approx(env.residual.scale / 100.0)

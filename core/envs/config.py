@@ -64,10 +64,18 @@ class EnvConfig:
     """Threads stepping MuJoCo (mj_step releases the GIL)."""
     residual_mode: str = "implicit"
     """'off' (DeepMimic baseline), 'implicit' (6-D root wrench, Eq. 4-5), 'explicit' (per-body forces, Eq. 2-3)."""
-    residual_scale: float = 100.0
-    """Newtons (and N m) per unit of residual action (the paper: 100)."""
+    residual_scale: float = 0.0
+    """Newtons (and N m) per unit of residual action; 0 = the humanoid's body weight (m g), so
+    that one unit holds the body up. The paper uses 100 (then holding the body up needs an
+    action of ~6, which PPO's fixed-std steps take hundreds of iterations to reach). The
+    scale only parametrizes the action: the regularizer measures forces in residual_unit_n."""
+    residual_unit_n: float = 100.0
+    """The residual regularizer exp(-k |f / unit|^2) measures forces in this unit (the paper's 100 N)."""
     explicit_bodies: tuple = ()
     """Bodies that get an explicit residual force; empty = the pelvis and both feet."""
+    residual_log_std: float | None = None
+    """Fixed log std of the residual-force action dimensions (None: the PPO log_std, -2.3 in
+    the paper, i.e. 10 N of exploration against ~640 N of body weight)."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"

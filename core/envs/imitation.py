@@ -42,7 +42,9 @@ class ImitationEnv:
         self.body_ids = humanoid.body_ids
         self.parents = np.array([p.parent for p in humanoid.plan])
         self.ee = np.array(humanoid.end_effectors)
-        self.residual = ResidualForces(cfg.residual_mode, cfg.residual_scale, self._explicit_bodies(), cfg.contact_range_m)
+        scale = cfg.residual_scale or humanoid.mass_kg * 9.81
+        self.residual = ResidualForces(cfg.residual_mode, scale, self._explicit_bodies(), cfg.contact_range_m,
+                                       cfg.residual_unit_n)
         self.act_dim = self.nh + self.residual.dim
         self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1
         self.frames = reference.frames if not cfg.max_episode_frames else min(reference.frames, cfg.max_episode_frames + 1)
@@ -81,6 +83,12 @@ class ImitationEnv:
             lo, hi = ref.qpos[:, 7:].min(axis=0), ref.qpos[:, 7:].max(axis=0)
             self.fixed_base = (lo + hi) / 2
             self.fixed_scale = np.maximum((hi - lo) / 2 + 0.2, self.config.action_scale)
+
+    def action_log_std(self, default):
+        """(act_dim,) fixed log std per action dimension: `default` for the PD targets, the
+        config's residual_log_std (if set) for the residual forces."""
+        res = default if self.config.residual_log_std is None else self.config.residual_log_std
+        return [float(default)] * self.nh + [float(res)] * self.residual.dim
 
     # ---- VecEnv protocol ---------------------------------------------------------------
     def reset(self, seed=None):

@@ -17,8 +17,8 @@ ACTION_DIMS = {"off": lambda m: 0, "implicit": lambda m: 6, "explicit": lambda m
 class ResidualForces:
     """Turns the residual part of actions into MuJoCo applied forces, batched over N envs."""
 
-    def __init__(self, mode, scale, body_ids, contact_range_m):
-        self.mode, self.scale = mode, float(scale)
+    def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0):
+        self.mode, self.scale, self.unit = mode, float(scale), float(unit_n)
         self.body_ids = np.asarray(body_ids, dtype=int)
         self.contact_range = float(contact_range_m)
         self.dim = ACTION_DIMS[mode](len(self.body_ids))
@@ -51,10 +51,11 @@ class ResidualForces:
                 "xfrc": np.concatenate([force, torque], axis=2)}
 
     def regularized(self, action):
-        """The part of the action that the residual regularizer sees (N, dim): forces in units
-        of the scale, and for explicit mode also the contact points' offsets in metres."""
+        """What the residual regularizer sees (N, dim): forces (and torques) in units of
+        `unit_n`, and for explicit mode the contact points' offsets in metres."""
         if self.mode != "explicit":
-            return action
+            return action * (self.scale / self.unit)
         a = action.reshape(action.shape[0], -1, 6).copy()
+        a[..., 0:3] *= self.scale / self.unit
         a[..., 3:6] = self.contact_range * np.clip(a[..., 3:6], -1.0, 1.0)
         return a.reshape(action.shape[0], -1)

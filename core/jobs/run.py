@@ -110,7 +110,8 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
         st.write_status(job_dir, st.RUNNING, pid=os.getpid())
         try:
             env = env_factory()
-            ppo = PPO(env.obs_dim, env.act_dim, ppo_config)
+            log_std = env.action_log_std(ppo_config.log_std) if hasattr(env, "action_log_std") else None
+            ppo = PPO(env.obs_dim, env.act_dim, ppo_config, log_std=log_std)
             collector = Collector(env, ppo)
             if saved is not None:
                 meta, ppo_state, env_state = saved

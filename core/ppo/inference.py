@@ -26,7 +26,7 @@ class InferencePolicy:
     def from_ppo(cls, ppo):
         cfg = ppo.config
         pol = cls({"obs_dim": ppo.obs_dim, "act_dim": ppo.act_dim, "hidden": list(cfg.policy_hidden),
-                   "activation": cfg.activation, "log_std": cfg.log_std})
+                   "activation": cfg.activation, "log_std": ppo.policy.log_std.tolist()})
         pol.load_state_dict({"policy": ppo.policy.state_dict(), "normalizer": ppo.normalizer.state_dict()})
         return pol
 

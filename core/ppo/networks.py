@@ -34,7 +34,10 @@ class GaussianPolicy(nn.Module):
         with torch.no_grad():
             self.mean_net[-1].weight.mul_(0.1)
             self.mean_net[-1].bias.zero_()
-        self.register_buffer("log_std", torch.full((act_dim,), float(log_std)))
+        # One value for every action dimension, or one per dimension (e.g. wider exploration
+        # for the residual forces than for the PD targets).
+        values = torch.as_tensor(log_std, dtype=torch.float32).flatten()
+        self.register_buffer("log_std", values.expand(act_dim).clone() if values.numel() == 1 else values.clone())
 
     def forward(self, obs):
         """obs (B, obs_dim) -> mean action (B, act_dim)."""

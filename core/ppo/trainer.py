@@ -27,11 +27,13 @@ class PPO:
     """Separate Adam optimizers for policy and value (different learning rates, as in the
     paper); each minibatch takes one step of each."""
 
-    def __init__(self, obs_dim, act_dim, config: PPOConfig):
+    def __init__(self, obs_dim, act_dim, config: PPOConfig, log_std=None):
+        """log_std: optional per-dimension fixed log std (act_dim,) replacing config.log_std."""
         self.config, self.obs_dim, self.act_dim = config, int(obs_dim), int(act_dim)
         torch.set_num_threads(config.num_threads)
         torch.manual_seed(config.seed)
-        self.policy = GaussianPolicy(obs_dim, act_dim, config.policy_hidden, config.activation, config.log_std)
+        self.policy = GaussianPolicy(obs_dim, act_dim, config.policy_hidden, config.activation,
+                                     config.log_std if log_std is None else log_std)
         self.value_net = ValueNet(obs_dim, config.value_hidden, config.activation)
         self.opt_policy = torch.optim.Adam(self.policy.parameters(), lr=config.policy_lr)
         self.opt_value = torch.optim.Adam(self.value_net.parameters(), lr=config.value_lr)
