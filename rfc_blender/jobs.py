@@ -232,8 +232,45 @@ def launch(job_dir, python, resume=False, threads=1, extra_args=()):
     return proc
 
 
+_evaluating = {}
+"""job_dir -> Popen of `core evaluate` runs started in the background (see start_evaluate)."""
+
+
+def start_evaluate(job_dir, python):
+    """Start `python -m core evaluate DIR` in the background (output in evaluate.log); returns the Popen.
+
+    The poller does this when a job ends, so result.npz is ready by the time Bake is pressed.
+    """
+    job_dir = os.path.abspath(job_dir)
+    proc = _evaluating.get(job_dir)
+    if proc is not None and proc.poll() is None:
+        return proc
+    with open(os.path.join(job_dir, "evaluate.log"), "w") as log:
+        proc = subprocess.Popen([python, "-m", "core", "evaluate", job_dir, "--json"], cwd=ENGINE_ROOT,
+                                env=_worker_env(1), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    _evaluating[job_dir] = proc
+    return proc
+
+
+def evaluating(job_dir):
+    """True while a background evaluation of the job runs."""
+    proc = _evaluating.get(os.path.abspath(job_dir))
+    return proc is not None and proc.poll() is None
+
+
 def evaluate(job_dir, python, timeout=600):
-    """Run `python -m core evaluate DIR --json` (blocking); returns the metrics dict. Raises RuntimeError."""
+    """Run `python -m core evaluate DIR --json` (blocking); returns the metrics dict. Raises RuntimeError.
+
+    A background evaluation of the same job is waited for instead of starting a second one.
+    """
+    proc = _evaluating.pop(os.path.abspath(job_dir), None)
+    if proc is not None:
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        if proc.returncode == 0 and not result_is_stale(job_dir):
+            return _read_json(os.path.join(job_dir, "metrics.json"))
     cmd = [python, "-m", "core", "evaluate", os.path.abspath(job_dir), "--json"]
     try:
         proc = subprocess.run(cmd, cwd=ENGINE_ROOT, env=_worker_env(1), capture_output=True, text=True, timeout=timeout)
@@ -428,6 +465,8 @@ class JobInfo:
         eta = self.eta_s
         if eta is not None and self.state == RUNNING:
             bits.append(f"ETA {format_seconds(eta)}")
+        if evaluating(self.job_dir):
+            bits.append("evaluating")
         return ", ".join(bits)
 
 

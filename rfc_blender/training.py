@@ -99,10 +99,24 @@ def poll():
                 info.write_curve_png()
             except OSError:
                 pass
+            if info.state in jobs.FINAL:
+                _evaluate_soon(info)
     if changed:
         _redraw()
     _status_bar()
     return POLL_S if any_active() else None
+
+
+def _evaluate_soon(info):
+    """A job that ended with a policy gets its result.npz computed in the background."""
+    if not info.has_policy or not jobs.result_is_stale(info.job_dir) or jobs.evaluating(info.job_dir):
+        return
+    python = info.meta.get("python")
+    if python and os.path.exists(python):
+        try:
+            jobs.start_evaluate(info.job_dir, python)
+        except OSError as e:
+            print(f"RFC: cannot evaluate {info.name}: {e}")
 
 
 def _status_bar():

@@ -94,6 +94,7 @@ def main(workdir):
     out["can_resume"] = info.can_resume
     assert bpy.ops.rfc.resume_job(job_dir=info.job_dir) == {"FINISHED"}
     poll_until(training, info, lambda i: i.state == jobs.DONE)
+    out["evaluating_after_done"] = jobs.evaluating(info.job_dir)
     out["iterations"] = [r["iteration"] for r in info.records]
     out["fraction_done"] = info.fraction
     keys = []
@@ -133,6 +134,10 @@ def main(workdir):
         json.dump({"state": "running", "pid": dead.pid, "error": None}, f)
     out["ghost"] = [(j.state, j.message) for j in training.scan() if j.name == "ghost"][0]
     out["drawn"] = draw_panels(bpy, prefs, training)
+    t0 = time.monotonic()
+    jobs.evaluate(info.job_dir, sys.executable)  # waits for the background evaluation the poller started
+    out["result_after_wait"] = not jobs.result_is_stale(info.job_dir)
+    out["evaluate_wait_s"] = time.monotonic() - t0
     report = prefs.check_environment()
     out["check_ok"], out["check_lines"] = report["ok"], report["lines"]
     common.result(**out)
