@@ -19,6 +19,10 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
     preview [--job-dir DIR] [--out DIR] [--frames N] [--size WxH]
                                          filmstrip.png of the baked result (Workbench) and learning_curve.png
     save OUT.blend                       save the file
+    demo [--minutes M] [--out DIR] [--synthetic]
+                                         the whole pipeline on the paper's ballet clip (CMU 05_06 from
+                                         ../shared/mocap), or on a generated walk where that is absent:
+                                         import, train, bake, preview, save DIR/demo.blend
 
 Background mode has no timers or modal operators, so `train` waits for the worker itself.
 Exit status: 0 when every command worked; 1 with a message naming the problem otherwise;
@@ -110,7 +114,35 @@ def parser():
     s.add_argument("--size", default="240x320")
     s = sub.add_parser("save", help="save the .blend")
     s.add_argument("file")
+    s = sub.add_parser("demo", help="import -> train -> bake -> preview -> save on a demo clip")
+    s.add_argument("--minutes", type=float, default=3.0)
+    s.add_argument("--out", default="demo_out")
+    s.add_argument("--synthetic", action="store_true", help="use the generated walk even when ../shared exists")
+    s.add_argument("--python", default="")
+    s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
+    s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
     return p
+
+
+def demo_commands(args):
+    """The command lines the `demo` command runs."""
+    from core.commands.demo import demo_clip
+
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    clip, asf, what = demo_clip(out, args.synthetic)
+    print(f"[rfc] demo: {what}", flush=True)
+    job = os.path.join(out, "job")
+    if os.path.isdir(job) and os.listdir(job):
+        import shutil
+
+        shutil.rmtree(job)
+    train = ["train", "--minutes", str(args.minutes), "--job-dir", job, "--from-file"]
+    train += ["--iterations", str(args.iterations)] if args.iterations else []
+    train += ["--tiny"] if args.tiny else []
+    train += ["--python", args.python] if args.python else []
+    imp = ["import", clip] + (["--asf", asf] if asf else [])
+    return [imp, train, ["bake"], ["preview", "--out", out], ["save", os.path.join(out, "demo.blend")]]
 
 
 class Session:
@@ -275,8 +307,14 @@ def main(argv=None):
         except SystemExit as e:  # argparse printed the problem
             return int(e.code or 0) or 2
     setup()
-    session = Session()
+    expanded = []
     for cmd in commands:
+        if cmd.command == "demo":
+            expanded += [p.parse_args(words) for words in demo_commands(cmd)]
+        else:
+            expanded.append(cmd)
+    session = Session()
+    for cmd in expanded:
         try:
             run_command(session, cmd)
         except BatchError as err:

@@ -41,7 +41,7 @@ def test_batch_end_to_end(tmp_path):
 def test_batch_help_and_errors(tmp_path):
     proc = batch(tmp_path, "--help")
     assert proc.returncode == 0
-    for word in ("import", "train", "bake", "preview", "save", "--minutes", "blender -b"):
+    for word in ("import", "train", "bake", "preview", "save", "demo", "--minutes", "blender -b"):
         assert word in proc.stdout, word
     assert "--tiny" not in proc.stdout and "--iterations" not in proc.stdout, "test-only options stay hidden"
     proc = batch(tmp_path, "import", tmp_path / "missing.bvh")
