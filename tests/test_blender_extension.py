@@ -56,3 +56,9 @@ def test_installed_zip_enables_and_imports(built_zip, tmp_path):
     assert out["mannequin"] >= 10, "the installed add-on builds the mannequin with its bundled core"
     assert out["added"] == {"objects": 1 + out["mannequin"], "armatures": 1, "actions": 1}
     assert out["import_menu"] and out["disabled_removes_operator"]
+    # training and baking from the installed copy
+    assert out["prefs_class"] == "RFCPreferences" and out["engine_root"] == installed
+    assert out["train"] == ["FINISHED"] and out["job_state"] == "done", out
+    assert out["jobs_root"].startswith(str(user / "extensions" / ".user" / "user_default" / "rfc_blender"))
+    assert out["job_dir"].startswith(out["jobs_root"])
+    assert out["bake"] == ["FINISHED"] and out["baked"]

@@ -33,6 +33,25 @@ def main(zip_path, bvh):
         top_level_core="core" in sys.modules, armature=obj.type, bones=len(obj.data.bones),
         added={k: -v for k, v in added.items()}, import_menu=hasattr(bpy.types, "VIEW3D_PT_rfc_import"),
         mannequin=len([o for o in obj.children if o.get("rfc_mannequin") == obj.name]))
+    # Train and bake from the installed copy: the worker runs the bundled core from the extension folder.
+    jobs_mod = sys.modules[module + ".rfc_blender.jobs"]
+    prefs_mod = sys.modules[module + ".rfc_blender.prefs"]
+    training = sys.modules[module + ".rfc_blender.training"]
+    addon_prefs = bpy.context.preferences.addons[module].preferences
+    out["prefs_class"] = type(addon_prefs).__name__
+    out["engine_root"] = jobs_mod.ENGINE_ROOT
+    bpy.context.scene.rfc.armature = obj
+    tiny = {"env": {"num_envs": 2, "num_threads": 1},
+            "ppo": {"samples_per_iter": 128, "minibatch_size": 64, "epochs": 1, "policy_hidden": [32],
+                    "value_hidden": [32]}}
+    import json
+
+    out["train"] = sorted(bpy.ops.rfc.train(iterations=1, overrides=json.dumps(tiny), wait=True))
+    info = training.JOBS[bpy.context.scene.rfc.active_job]
+    out["job_dir"], out["job_state"] = info.job_dir, info.state
+    out["jobs_root"] = prefs_mod.jobs_root()
+    out["bake"] = sorted(bpy.ops.rfc.bake(job_dir=info.job_dir))
+    out["baked"] = f"{obj.name}_RFC" in bpy.data.objects
     bpy.ops.preferences.addon_disable(module=module)
     out["disabled_removes_operator"] = not hasattr(bpy.types, "RFC_OT_import_bvh")
     common.result(**out)
