@@ -168,6 +168,9 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
             raise RuntimeError(how)
     if action is None and obj is not None and obj.animation_data:
         action = obj.animation_data.action
+    unknown = [b for b in explicit_bodies if obj is not None and b not in obj.data.bones]
+    if mode == "explicit" and unknown:
+        raise ValueError(f"explicit bodies {', '.join(map(repr, unknown))} are not bones of '{obj.name}'")
     source = _source_file(obj) if from_file else None
     if source is None:
         clip = export.armature_to_clip(obj, action=action, frame_start=frame_start, frame_end=frame_end,

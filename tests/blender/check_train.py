@@ -134,6 +134,15 @@ def main(workdir):
         json.dump({"state": "running", "pid": dead.pid, "error": None}, f)
     out["ghost"] = [(j.state, j.message) for j in training.scan() if j.name == "ghost"][0]
     out["drawn"] = draw_panels(bpy, prefs, training)
+    scene = bpy.context.scene
+    scene.rfc.mode, scene.rfc.explicit_bodies = "explicit", "Hips, NoSuchBone"
+    before = len(os.listdir(prefs.jobs_root()))
+    try:
+        bpy.ops.rfc.train(iterations=1)
+        out["bad_bodies"] = "no error"
+    except RuntimeError as err:
+        out["bad_bodies"] = str(err)
+    out["bad_bodies_left_nothing"] = len(os.listdir(prefs.jobs_root())) == before
     t0 = time.monotonic()
     jobs.evaluate(info.job_dir, sys.executable)  # waits for the background evaluation the poller started
     out["result_after_wait"] = not jobs.result_is_stale(info.job_dir)
