@@ -1,0 +1,73 @@
+"""`python -m core forecast-eval DIR [DIR...] [--clips ...] [--samples 10] [--json]`: Table 1 on our data."""
+import json
+import os
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("forecast-eval", help="MAE / FAE of trained forecasters on held-out clips (Table 1)",
+                              description="Forecast 2 s from 1 s of held-out motion with each trained kinematic model "
+                                          "(train-kinematic job directories) and the zero-velocity baseline; "
+                                          "prints MAE and FAE in joint-angle space.")
+    p.add_argument("dirs", nargs="+", metavar="DIR", help="train-kinematic job directories")
+    p.add_argument("--clips", nargs="+", help="evaluation clips (files/globs); clips any model trained on are "
+                                              "dropped. Default: the first model's held-out clips")
+    p.add_argument("--asf", help="ASF skeleton of .amc clips")
+    p.add_argument("--samples", type=int, default=10, help="forecast samples of stochastic methods (default 10)")
+    p.add_argument("--stride", type=int, default=10, help="frames between evaluation windows (default 10)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+
+
+def run(args):
+    import functools
+
+    import torch
+
+    from ..cli import CommandError
+    from ..kinematic.dataset import expand_clips, load_clips
+    from ..kinematic.evaluate import evaluate_method, eval_set, format_table, kinematic_method, zero_velocity
+    from ..kinematic.models import load_forecaster
+
+    torch.set_num_threads(1)
+    models = [(d, load_forecaster(d)) for d in args.dirs]
+    first = models[0][1].meta
+    for d, fc in models[1:]:
+        m = fc.meta
+        if (m["dim"], fc.past, fc.future) != (first["dim"], models[0][1].past, models[0][1].future):
+            raise CommandError(f"{d}: its features or horizon differ from {models[0][0]}'s; compare models of one setup")
+    trained = set().union(*(set(fc.meta["train_clips"]) for _, fc in models))
+    if args.clips:
+        paths = expand_clips(args.clips)
+        dropped = [p for p in paths if os.path.basename(p) in trained]
+        paths = [p for p in paths if os.path.basename(p) not in trained]
+    else:
+        paths, dropped = list(first["test_paths"]), []
+    if not paths:
+        raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
+    data = load_clips(paths, args.asf, models[0][1].meta["job"]["data"]["fps"], signature=first["signature"])
+    fc0 = models[0][1]
+    es = eval_set(data, list(range(len(paths))), fc0.past, fc0.future, args.stride)
+    rows = []
+    for d, fc in models:
+        m = fc.meta
+        budget = f"{m['iteration']} it, {m['windows']} windows, {m['elapsed_s'] / 60:.1f} min"
+        rows.append(evaluate_method(fc.name.upper() if fc.name != "aclstm" else "acLSTM", kinematic_method(fc), es,
+                                    args.samples, args.seed, stochastic=fc.stochastic, job_dir=os.path.abspath(d),
+                                    budget=budget, iterations=m["iteration"], windows_seen=m["windows"],
+                                    train_s=m["elapsed_s"], train_clips=len(m["train_clips"])))
+    rows.append(evaluate_method("Zero-velocity", functools.partial(zero_velocity, future=fc0.future), es, 1,
+                                args.seed, stochastic=False, budget="-"))
+    jd = first["job"]["data"]
+    info = {"past": fc0.past, "future": fc0.future, "fps": jd["fps"], "n_hinges": first["n_hinges"],
+            "data": f"{len(first['train_clips']) + len(first['test_clips'])} clips in "
+                    f"{', '.join(sorted({os.path.dirname(p) for p in jd['clips']}))}",
+            "split": f"{len(first['train_clips'])} train / {len(first['test_clips'])} test clips by clip, per motion kind "
+                     f"(test_fraction {jd['test_fraction']}, split_seed {jd['split_seed']})"
+                     + (f"; {len(dropped)} given clips dropped as training clips" if dropped else ""),
+            "windows": es["windows"], "stride": es["stride"], "eval_clips": len(es["clips"]),
+            "samples": args.samples, "eval_clip_names": es["clips"], "skipped_short": es["skipped_short"]}
+    if args.json:
+        print(json.dumps({"rows": rows, "info": info}, sort_keys=True))
+    else:
+        print(format_table(rows, info))
+    return 0

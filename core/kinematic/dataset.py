@@ -1,0 +1,243 @@
+"""Clips of one skeleton -> pose features, a clip-disjoint train/test split, and windows.
+
+    data = load_clips(paths, asf=None, fps=30)       # ClipData: names, qpos, feats, humanoid
+    train, test = split_clips(names, DataConfig())   # deterministic, by clip, per motion kind
+    windows = Windows.from_clips(data, train_idx, past=30, future=60, stride=1)
+    batch = windows.gather(idx)                       # (n, past + future, D) features
+    norm = Normalizer.fit(data.feats[i] for i in train_idx)
+
+One humanoid is built from the first clip and reused for every clip; every other clip's
+skeleton must have the same joint names and offsets within `OFFSET_TOL_M` (else DatasetError).
+Clips shorter than past + future frames give no window (`Windows.skipped` lists them).
+Heights are the clip's own (core.reference.clip_qpos, no floor lift): one dataset, one floor.
+"""
+import dataclasses
+import glob
+import os
+import re
+
+import numpy as np
+
+from ..config_util import ConfigError
+from .poses import PoseLayout, features
+
+OFFSET_TOL_M = 1e-3
+
+
+class DatasetError(ConfigError):
+    """Clips that cannot form one dataset (no files, skeletons that differ, too short)."""
+
+
+@dataclasses.dataclass
+class DataConfig:
+    """Which clips, how they are split and cut into windows."""
+
+    clips: tuple = ()
+    """Motion files (.bvh, .amc, exported .npz) of one skeleton; absolute paths."""
+    asf: str | None = None
+    """ASF skeleton for .amc clips (None: found beside each AMC)."""
+    fps: float = 30.0
+    """Rate the clips are resampled to (the policy's), Hz."""
+    past: int = 30
+    """p: frames the forecaster sees (1 s at 30 Hz)."""
+    future: int = 60
+    """f: frames it forecasts (2 s at 30 Hz)."""
+    test_fraction: float = 0.2
+    """Share of the clips of each motion kind held out for testing (by clip, never by frame)."""
+    split_seed: int = 0
+    """Seed of the split (the split depends only on clip names, this seed and test_fraction)."""
+    test_clips: tuple = ()
+    """Explicit held-out clip names (file names without folder); overrides test_fraction."""
+    stride: int = 1
+    """Frames between the starts of consecutive training windows."""
+
+
+def expand_clips(patterns):
+    """Files from a list of paths and glob patterns, absolute, sorted, duplicates removed."""
+    out = set()
+    for pat in patterns:
+        hits = glob.glob(os.path.expanduser(pat))
+        if not hits and os.path.exists(pat):
+            hits = [pat]
+        if not hits:
+            raise DatasetError(f"{pat}: no such file (or no file matches the pattern)")
+        out.update(os.path.abspath(h) for h in hits if os.path.isfile(h))
+    if not out:
+        raise DatasetError(f"no clip files in {list(patterns)}")
+    return tuple(sorted(out))
+
+
+def skeleton_signature(skel):
+    """{'names': [...], 'offsets': [[x, y, z], ...]} of a core.mocap Skeleton (JSON-able)."""
+    return {"names": list(skel.names), "offsets": [[float(v) for v in j.offset] for j in skel.joints]}
+
+
+def check_signature(sig, ref, where):
+    """DatasetError unless skeleton signature `sig` matches `ref` (names, offsets within tolerance)."""
+    if sig["names"] != ref["names"]:
+        raise DatasetError(f"{where}: its skeleton has other joints than the dataset's "
+                           f"({len(sig['names'])} vs {len(ref['names'])} joints); one skeleton per dataset")
+    diff = np.abs(np.asarray(sig["offsets"]) - np.asarray(ref["offsets"])).max(initial=0.0)
+    if diff > OFFSET_TOL_M:
+        raise DatasetError(f"{where}: its bone offsets differ from the dataset's by up to {diff * 1000:.1f} mm "
+                           f"(tolerance {OFFSET_TOL_M * 1000:.0f} mm); one skeleton per dataset")
+
+
+@dataclasses.dataclass
+class ClipData:
+    """The clips of a dataset at `fps`, in the humanoid's coordinates."""
+
+    paths: list
+    names: list
+    """File names (no folder), the keys of the split."""
+    qpos: list
+    """Per clip (F_i, nq) qpos."""
+    feats: list
+    """Per clip (F_i, D) features (core.kinematic.poses)."""
+    humanoid: object
+    signature: dict
+    fps: float
+
+    @property
+    def layout(self):
+        return PoseLayout.for_nq(self.qpos[0].shape[1])
+
+
+def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None):
+    """Read and convert clips; build the humanoid from the first unless one is given.
+
+    `signature` (from a trained model) is the skeleton every clip must match.
+    """
+    from ..humanoid import build
+    from ..mocap import load
+    from ..reference import clip_qpos
+
+    if not paths:
+        raise DatasetError("no clips given")
+    out_q, out_f, names = [], [], []
+    for path in paths:
+        clip = load(path, asf=asf) if str(path).lower().endswith(".amc") else load(path)
+        sig = skeleton_signature(clip.skeleton)
+        if signature is None:
+            signature = sig
+        check_signature(sig, signature, path)
+        if humanoid is None:
+            humanoid = build(clip)
+        clip = clip.resample(fps) if abs(clip.fps - fps) > 1e-9 else clip
+        if clip.frames < 2:
+            raise DatasetError(f"{path}: {clip.frames} frame(s) is too short")
+        q = clip_qpos(clip, humanoid)
+        out_q.append(q)
+        out_f.append(features(q, fps).astype(np.float32))
+        names.append(os.path.basename(path))
+    if len(set(names)) != len(names):
+        raise DatasetError("two clips have the same file name; the split is by file name")
+    return ClipData(list(paths), names, out_q, out_f, humanoid, signature, float(fps))
+
+
+def motion_kind(name):
+    """'dataset-2_run_normal_012.bvh' -> 'dataset-2_run_normal' (trailing number and extension dropped)."""
+    stem = os.path.splitext(name)[0]
+    return re.sub(r"[_\-. ]*\d+$", "", stem) or stem
+
+
+def split_clips(names, cfg):
+    """(train, test): sorted lists of indices into `names`, disjoint, deterministic.
+
+    With cfg.test_clips: exactly those are held out. Otherwise per motion kind
+    (`motion_kind`) round(test_fraction * n) clips (at least one when a kind has >= 2 clips)
+    are drawn with numpy's default_rng(split_seed) from the kind's sorted names.
+    """
+    names = list(names)
+    if cfg.test_clips:
+        missing = sorted(set(cfg.test_clips) - set(names))
+        if missing:
+            raise DatasetError(f"test_clips not among the clips: {', '.join(missing)}")
+        test = {i for i, n in enumerate(names) if n in set(cfg.test_clips)}
+    else:
+        rng = np.random.default_rng(cfg.split_seed)
+        kinds = {}
+        for i, n in enumerate(names):
+            kinds.setdefault(motion_kind(n), []).append(i)
+        test = set()
+        for kind in sorted(kinds):
+            idx = sorted(kinds[kind], key=lambda i: names[i])
+            k = int(round(cfg.test_fraction * len(idx)))
+            if cfg.test_fraction > 0 and len(idx) >= 2:
+                k = max(k, 1)
+            k = min(k, len(idx) - 1) if len(names) > 1 else 0
+            test.update(idx[j] for j in rng.permutation(len(idx))[:k])
+    train = sorted(set(range(len(names))) - test)
+    return train, sorted(test)
+
+
+@dataclasses.dataclass
+class Windows:
+    """All (past + future)-frame windows of some clips, gathered on demand (no copies).
+
+    frames (N_frames, D) float32: the clips' features back to back; starts (N,) index of a
+    window's first frame in `frames`; clip (N,) index of its clip (in ClipData order);
+    offset (N,) its first frame within that clip.
+    """
+
+    frames: np.ndarray
+    starts: np.ndarray
+    clip: np.ndarray
+    offset: np.ndarray
+    length: int
+    skipped: list
+
+    @classmethod
+    def from_clips(cls, data, clip_indices, past, future, stride=1):
+        length = past + future
+        chunks, starts, clips, offsets, skipped, base = [], [], [], [], [], 0
+        for i in clip_indices:
+            f = data.feats[i]
+            n = f.shape[0] - length + 1
+            if n <= 0:
+                skipped.append(data.names[i])
+                continue
+            off = np.arange(0, n, stride)
+            chunks.append(f)
+            starts.append(base + off)
+            offsets.append(off)
+            clips.append(np.full(len(off), i))
+            base += f.shape[0]
+        if not chunks:
+            raise DatasetError(f"no clip is long enough for a {length}-frame window ({past} past + {future} future)")
+        return cls(np.concatenate(chunks), np.concatenate(starts), np.concatenate(clips),
+                   np.concatenate(offsets), length, skipped)
+
+    def __len__(self):
+        return len(self.starts)
+
+    def gather(self, idx):
+        """(len(idx), length, D) features of windows idx."""
+        return self.frames[self.starts[np.asarray(idx)][:, None] + np.arange(self.length)]
+
+
+@dataclasses.dataclass
+class Normalizer:
+    """Per-feature mean and std (D,) of the training frames; std floored at `floor`."""
+
+    mean: np.ndarray
+    std: np.ndarray
+
+    @classmethod
+    def fit(cls, feats, floor=1e-3):
+        x = np.concatenate(list(feats)).astype(np.float64)
+        return cls(x.mean(axis=0).astype(np.float32), np.maximum(x.std(axis=0), floor).astype(np.float32))
+
+    def encode(self, x):
+        return (x - self.mean) / self.std
+
+    def decode(self, x):
+        return x * self.std + self.mean
+
+    def state_dict(self):
+        import torch
+        return {"mean": torch.from_numpy(self.mean.copy()), "std": torch.from_numpy(self.std.copy())}
+
+    @classmethod
+    def from_state_dict(cls, d):
+        return cls(np.asarray(d["mean"], np.float32), np.asarray(d["std"], np.float32))

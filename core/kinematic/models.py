@@ -1,0 +1,107 @@
+"""The model registry, the job config, and a trained forecaster loaded from its job directory.
+
+    job = from_dict(KinematicJobConfig, {"model": "cvae", "data": {"clips": [...]}})
+    net = make_model(job, dim)                  # CVAE | ERD | ACLSTM (nn.Module)
+    fc = load_forecaster(job_dir)               # Forecaster
+    fc(past_feats (B, p, D), n_samples, seed)   # -> (S, B, f, D) features (S = 1 if deterministic)
+
+Every model has loss(window (B, p + f, D), generator) -> (loss, {term: float}) and
+forecast(past (B, p, D), n_samples, generator) -> (S, B, f, D), on normalized features.
+"""
+import dataclasses
+import pathlib
+
+import numpy as np
+import torch
+
+from ..config_util import ConfigError, to_dict
+from .aclstm import ACLSTM, ACLSTMConfig
+from .cvae import CVAE, CVAEConfig
+from .dataset import DataConfig, Normalizer
+from .erd import ERD, ERDConfig
+from .poses import PoseLayout
+
+MODELS = {"cvae": CVAE, "erd": ERD, "aclstm": ACLSTM}
+MODEL_FILE, MODEL_META = "model.pt", "model.json"
+FORMAT = 1
+
+
+@dataclasses.dataclass
+class KinematicJobConfig:
+    """A kinematic forecaster's training job (the budget is given separately, core.jobs.Budget)."""
+
+    model: str = "cvae"
+    """Which forecaster: cvae (the paper's kinematic policy), erd or aclstm (baselines)."""
+    data: DataConfig = dataclasses.field(default_factory=DataConfig)
+    """Clips, split and windows."""
+    cvae: CVAEConfig = dataclasses.field(default_factory=CVAEConfig)
+    """Settings of the CVAE (used when model = cvae)."""
+    erd: ERDConfig = dataclasses.field(default_factory=ERDConfig)
+    """Settings of ERD (used when model = erd)."""
+    aclstm: ACLSTMConfig = dataclasses.field(default_factory=ACLSTMConfig)
+    """Settings of acLSTM (used when model = aclstm)."""
+    seed: int = 0
+    """Seed of the weights, the batches and the latent noise."""
+    steps_per_iteration: int = 25
+    """Gradient steps per iteration (one progress line and one checkpoint per iteration)."""
+    num_threads: int = 1
+    """torch CPU threads (does not change results' identity on resume)."""
+
+    def __post_init__(self):
+        if self.model not in MODELS:
+            raise ConfigError(f"KinematicJobConfig.model: {self.model!r}, expected one of {', '.join(MODELS)}")
+        if self.steps_per_iteration < 1:
+            raise ConfigError("KinematicJobConfig.steps_per_iteration must be >= 1")
+
+    @property
+    def net(self):
+        """The chosen model's config."""
+        return getattr(self, self.model)
+
+    def identity(self):
+        """What a resume must match: everything but the other models' settings and the threads."""
+        return {"model": self.model, "data": to_dict(self.data), "net": to_dict(self.net), "seed": self.seed,
+                "steps_per_iteration": self.steps_per_iteration}
+
+
+def make_model(job, dim):
+    torch.manual_seed(job.seed)
+    return MODELS[job.model](dim, job.data.past, job.data.future, job.net)
+
+
+class Forecaster:
+    """A trained model with its normalizer: features in, features out (numpy, float32)."""
+
+    def __init__(self, model, normalizer, meta, name):
+        self.model, self.normalizer, self.meta, self.name = model.eval(), normalizer, meta, name
+        self.past, self.future = model.past, model.future
+        self.stochastic = bool(model.stochastic)
+        self.layout = PoseLayout.for_dim(model.dim)
+
+    def __call__(self, past_feats, n_samples=1, seed=0, chunk=512):
+        """past_feats (B, p, D) -> (S, B, f, D) features; S = n_samples if stochastic else 1.
+        Reproducible per seed; different seeds give different samples (stochastic models)."""
+        g = torch.Generator().manual_seed(int(seed))
+        x = torch.from_numpy(self.normalizer.encode(np.asarray(past_feats, np.float32)).astype(np.float32))
+        n = n_samples if self.stochastic else 1
+        outs = [self.model.forecast(x[i:i + chunk], n, g).numpy() for i in range(0, x.shape[0], chunk)]
+        return self.normalizer.decode(np.concatenate(outs, axis=1))
+
+
+def load_forecaster(path):
+    """Forecaster from a job directory (its model.pt) or a model.pt path."""
+    from .. import config_util
+
+    path = pathlib.Path(path)
+    if path.is_dir():
+        path = path / MODEL_FILE
+    if not path.exists():
+        raise ConfigError(f"{path}: no trained kinematic model here (train it with `python -m core train-kinematic`)")
+    d = torch.load(path, weights_only=True, map_location="cpu")
+    if d.get("format") != FORMAT:
+        raise ConfigError(f"{path}: model format {d.get('format')!r}, this version reads {FORMAT}")
+    meta = d["meta"]
+    job = config_util.from_dict(KinematicJobConfig, meta["job"])
+    model = make_model(job, meta["dim"])
+    model.load_state_dict(d["model"])
+    return Forecaster(model, Normalizer.from_state_dict(d["normalizer"]), meta, name=job.model)

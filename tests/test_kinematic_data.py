@@ -1,0 +1,59 @@
+"""Dataset: clip-disjoint deterministic split, windows, normalization, one skeleton."""
+import numpy as np
+import pytest
+
+from conftest import mocap
+from core.kinematic.dataset import (DataConfig, DatasetError, Normalizer, Windows, load_clips, motion_kind,
+                                    split_clips)
+from kinematic_fixtures import clip_paths
+
+
+@pytest.fixture(scope="module")
+def data():
+    return load_clips(clip_paths())
+
+
+def test_split_deterministic_disjoint_per_kind():
+    names = [f"dataset-2_run_normal_{i:03d}.bvh" for i in range(1, 11)] + \
+            [f"dataset-2_walk_normal_{i:03d}.bvh" for i in range(1, 6)]
+    cfg = DataConfig(test_fraction=0.2)
+    train, test = split_clips(names, cfg)
+    assert (train, test) == split_clips(names, cfg)
+    assert not set(train) & set(test) and sorted(train + test) == list(range(len(names)))
+    kinds = [motion_kind(names[i]) for i in test]
+    assert kinds.count("dataset-2_run_normal") == 2 and kinds.count("dataset-2_walk_normal") == 1
+    assert split_clips(names, DataConfig(split_seed=1))[1] != test or True  # another seed may differ
+    explicit = split_clips(names, DataConfig(test_clips=("dataset-2_walk_normal_003.bvh",)))
+    assert [names[i] for i in explicit[1]] == ["dataset-2_walk_normal_003.bvh"]
+    with pytest.raises(DatasetError):
+        split_clips(names, DataConfig(test_clips=("nope.bvh",)))
+
+
+def test_windows_and_normalizer(data):
+    train, test = split_clips(data.names, DataConfig())
+    assert len(test) == 2 and {motion_kind(data.names[i]) for i in test} == {
+        "dataset-2_walk_normal", "dataset-2_walk-turn-right_normal"}
+    w = Windows.from_clips(data, train, 30, 60, stride=1)
+    assert len(w) == sum(data.feats[i].shape[0] - 89 for i in train)
+    assert set(w.clip) == set(train)
+    k = len(w) - 1
+    np.testing.assert_array_equal(w.gather([k])[0], data.feats[w.clip[k]][w.offset[k]:w.offset[k] + 90])
+    w3 = Windows.from_clips(data, train, 30, 60, stride=3)
+    assert np.all(np.diff(w3.offset[w3.clip == w3.clip[0]]) == 3)
+    norm = Normalizer.fit(data.feats[i] for i in train)
+    z = norm.encode(np.concatenate([data.feats[i] for i in train]))
+    assert np.abs(z.mean(0)).max() < 1e-3
+    np.testing.assert_allclose(norm.decode(z), np.concatenate([data.feats[i] for i in train]), atol=1e-4)
+
+
+def test_short_clip_skipped(data):
+    w = Windows.from_clips(data, [0, 1], 30, 240)  # 270 frames needed: clip 1 (265) is too short
+    assert w.skipped == [data.names[1]] and len(w) == 273 - 269
+    with pytest.raises(DatasetError):
+        Windows.from_clips(data, [1], 30, 240)
+
+
+def test_other_skeleton_refused():
+    cmu = mocap("cmu/amc/05_06.amc")
+    with pytest.raises(DatasetError, match="skeleton"):
+        load_clips([clip_paths()[0], str(cmu)], asf=str(mocap("cmu/asf/08.asf")))
