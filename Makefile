@@ -15,8 +15,10 @@ $(STAMP): requirements.txt
 
 venv: $(STAMP)
 
+# The whole pipeline headless: import a clip, train a few minutes, bake with arrows, save
+# demo_out/demo.blend and its preview PNGs, print the metrics (rfc_blender/batch.py demo).
 demo: $(STAMP)
-	$(PY) -m core demo
+	$(PY) rfc_blender/batch.py demo --minutes 3 --out demo_out
 
 test: $(STAMP)
 	$(PY) -m pytest -q tests

@@ -58,8 +58,8 @@ def reward_config(preset="ballet", **overrides):
 class EnvConfig:
     """The motion-imitation environment."""
 
-    num_envs: int = 16
-    """Environments stepped together."""
+    num_envs: int = 32
+    """Environments stepped together (32 spreads the per-step Python cost: bench_throughput)."""
     num_threads: int = 2
     """Threads stepping MuJoCo (mj_step releases the GIL)."""
     residual_mode: str = "implicit"
