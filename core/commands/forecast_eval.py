@@ -19,13 +19,11 @@ def add_parser(subparsers):
 
 
 def run(args):
-    import functools
-
     import torch
 
     from ..cli import CommandError
     from ..kinematic.dataset import expand_clips, load_clips
-    from ..kinematic.evaluate import evaluate_method, eval_set, format_table, kinematic_method, zero_velocity
+    from ..kinematic.evaluate import compare, format_table
     from ..kinematic.models import load_forecaster
 
     torch.set_num_threads(1)
@@ -45,27 +43,7 @@ def run(args):
     if not paths:
         raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
     data = load_clips(paths, args.asf, models[0][1].meta["job"]["data"]["fps"], signature=first["signature"])
-    fc0 = models[0][1]
-    es = eval_set(data, list(range(len(paths))), fc0.past, fc0.future, args.stride)
-    rows = []
-    for d, fc in models:
-        m = fc.meta
-        budget = f"{m['iteration']} it, {m['windows']} windows, {m['elapsed_s'] / 60:.1f} min"
-        rows.append(evaluate_method(fc.name.upper() if fc.name != "aclstm" else "acLSTM", kinematic_method(fc), es,
-                                    args.samples, args.seed, stochastic=fc.stochastic, job_dir=os.path.abspath(d),
-                                    budget=budget, iterations=m["iteration"], windows_seen=m["windows"],
-                                    train_s=m["elapsed_s"], train_clips=len(m["train_clips"])))
-    rows.append(evaluate_method("Zero-velocity", functools.partial(zero_velocity, future=fc0.future), es, 1,
-                                args.seed, stochastic=False, budget="-"))
-    jd = first["job"]["data"]
-    info = {"past": fc0.past, "future": fc0.future, "fps": jd["fps"], "n_hinges": first["n_hinges"],
-            "data": f"{len(first['train_clips']) + len(first['test_clips'])} clips in "
-                    f"{', '.join(sorted({os.path.dirname(p) for p in jd['clips']}))}",
-            "split": f"{len(first['train_clips'])} train / {len(first['test_clips'])} test clips by clip, per motion kind "
-                     f"(test_fraction {jd['test_fraction']}, split_seed {jd['split_seed']})"
-                     + (f"; {len(dropped)} given clips dropped as training clips" if dropped else ""),
-            "windows": es["windows"], "stride": es["stride"], "eval_clips": len(es["clips"]),
-            "samples": args.samples, "eval_clip_names": es["clips"], "skipped_short": es["skipped_short"]}
+    rows, info = compare(models, data, args.samples, args.stride, args.seed, dropped)
     if args.json:
         print(json.dumps({"rows": rows, "info": info}, sort_keys=True))
     else:

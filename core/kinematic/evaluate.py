@@ -14,6 +14,9 @@ A method is any callable (the hook for the physics-based dual policy, later)
     row = evaluate_method("CVAE", kinematic_method(fc), es, n_samples=10)   # {"mae", "fae", ...}
     print(format_table([row, ...], info))
 """
+import functools
+import os
+
 import numpy as np
 
 from .dataset import Windows
@@ -79,3 +82,32 @@ def format_table(rows, info):
         budget = r.get("budget") or "-"
         lines.append(f"{r['method']:<24} {'yes' if r['physics_based'] else 'no':>7} {r['mae']:8.3f} {r['fae']:8.3f}   {budget}")
     return "\n".join(lines)
+
+
+def compare(models, data, samples=10, stride=10, seed=0, dropped=()):
+    """Table 1 rows for trained models [(job_dir, Forecaster)] plus the zero-velocity baseline,
+    on all clips of `data` (held-out clips, checked by the caller) -> (rows, info)."""
+    first = models[0][1].meta
+    paths = data.paths
+    es = eval_set(data, list(range(len(paths))), models[0][1].past, models[0][1].future, stride)
+    fc0 = models[0][1]
+    rows = []
+    for d, fc in models:
+        m = fc.meta
+        budget = f"{m['iteration']} it, {m['windows']} windows, {m['elapsed_s'] / 60:.1f} min"
+        rows.append(evaluate_method(fc.name.upper() if fc.name != "aclstm" else "acLSTM", kinematic_method(fc), es,
+                                    samples, seed, stochastic=fc.stochastic, job_dir=os.path.abspath(str(d)),
+                                    budget=budget, iterations=m["iteration"], windows_seen=m["windows"],
+                                    train_s=m["elapsed_s"], train_clips=len(m["train_clips"])))
+    rows.append(evaluate_method("Zero-velocity", functools.partial(zero_velocity, future=fc0.future), es, 1,
+                                seed, stochastic=False, budget="-"))
+    jd = first["job"]["data"]
+    info = {"past": fc0.past, "future": fc0.future, "fps": jd["fps"], "n_hinges": first["n_hinges"],
+            "data": f"{len(first['train_clips']) + len(first['test_clips'])} clips in "
+                    f"{', '.join(sorted({os.path.dirname(p) for p in jd['clips']}))}",
+            "split": f"{len(first['train_clips'])} train / {len(first['test_clips'])} test clips by clip, per motion kind "
+                     f"(test_fraction {jd['test_fraction']}, split_seed {jd['split_seed']})"
+                     + (f"; {len(dropped)} given clips dropped as training clips" if dropped else ""),
+            "windows": es["windows"], "stride": es["stride"], "eval_clips": len(es["clips"]),
+            "samples": samples, "eval_clip_names": es["clips"], "skipped_short": es["skipped_short"]}
+    return rows, info

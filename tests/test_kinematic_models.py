@@ -1,0 +1,62 @@
+"""CVAE, ERD and acLSTM: tiny real training on Bandai clips, sampling, forecast shapes."""
+import numpy as np
+import pytest
+import torch
+
+from core.config_util import ConfigError, from_dict
+from core.jobs import Budget, read_progress
+from core.kinematic.dataset import load_clips
+from core.kinematic.models import KinematicJobConfig, load_forecaster
+from core.kinematic.train import train_kinematic
+from kinematic_fixtures import clip_paths, tiny_job
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def data():
+    return load_clips(clip_paths())
+
+
+def test_cvae_loss_goes_down_and_samples(tmp_path, data):
+    job = from_dict(KinematicJobConfig, tiny_job("cvae", steps_per_iteration=6))
+    r = train_kinematic(job, Budget(iterations=5), tmp_path / "cvae", data=data)
+    assert r.state == "done" and r.iteration == 5
+    recs = read_progress(tmp_path / "cvae")
+    assert [x["iteration"] for x in recs] == [1, 2, 3, 4, 5]
+    assert recs[-1]["windows"] == 5 * 6 * 16
+    assert recs[-1]["loss"] < 0.7 * recs[0]["loss"], [x["loss"] for x in recs]
+    assert recs[-1]["kl"] >= 0 and recs[-1]["test_loss"] is not None
+    fc = load_forecaster(tmp_path / "cvae")
+    assert fc.stochastic and fc.meta["test_clips"] and not set(fc.meta["test_clips"]) & set(fc.meta["train_clips"])
+    past = data.feats[0][None, :30].repeat(3, axis=0)
+    a, b, c = fc(past, 4, seed=1), fc(past, 4, seed=1), fc(past, 4, seed=2)
+    assert a.shape == (4, 3, 60, data.layout.dim)
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a - c).max() > 1e-4
+    assert np.abs(a[0] - a[1]).max() > 1e-4  # samples of one call differ too
+
+
+@pytest.mark.parametrize("model", ["erd", "aclstm"])
+def test_baselines_train_and_forecast(tmp_path, data, model):
+    job = from_dict(KinematicJobConfig, tiny_job(model, steps_per_iteration=3))
+    r = train_kinematic(job, Budget(iterations=2), tmp_path / model, data=data)
+    assert r.iteration == 2
+    fc = load_forecaster(tmp_path / model)
+    assert not fc.stochastic
+    past = np.stack([data.feats[0][:30], data.feats[1][10:40]])
+    out = fc(past, 10, seed=0)
+    assert out.shape == (1, 2, 60, data.layout.dim) and np.isfinite(out).all()
+    np.testing.assert_array_equal(out, fc(past, 10, seed=5))
+
+
+def test_resume_refuses_changed_settings(tmp_path, data):
+    job = from_dict(KinematicJobConfig, tiny_job("erd", steps_per_iteration=1))
+    train_kinematic(job, Budget(iterations=1), tmp_path / "j", data=data)
+    with pytest.raises(FileExistsError):
+        train_kinematic(job, Budget(iterations=1), tmp_path / "j", data=data)
+    other = from_dict(KinematicJobConfig, tiny_job("erd", steps_per_iteration=1, seed=7))
+    with pytest.raises(ConfigError, match="seed"):
+        train_kinematic(other, Budget(iterations=2), tmp_path / "j", resume=True, data=data)
+    with pytest.raises(ConfigError, match="unknown"):
+        from_dict(KinematicJobConfig, {"modle": "erd"})
