@@ -1,0 +1,30 @@
+"""A short real RFC training on the humanoid: the imitation return rises.
+
+Seeded and single-threaded in torch, so the numbers are the same on every run of the same
+machine and library versions; the margin is what ~60k samples of RFC-Implicit gave.
+"""
+import json
+
+import numpy as np
+
+from core.jobs import Budget, read_progress, run_training
+from core.ppo.config import ppo_config
+from core.training import build_problem, make_env, resolve
+from conftest import mocap
+
+
+def test_rfc_implicit_return_rises_on_ballet(tmp_path):
+    job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
+                   "env": {"num_envs": 32, "num_threads": 2}, "seed": 1})
+    clip, hum, ref = build_problem(job)
+    result = run_training(lambda: make_env(job, hum, ref), job.ppo, Budget(iterations=16), tmp_path / "job",
+                          job_config=job.identity())
+    assert result.state == "done"
+    recs = read_progress(tmp_path / "job")
+    first = np.mean([r["imitation_return"] for r in recs[:4]])
+    last = np.mean([r["imitation_return"] for r in recs[-4:]])
+    first_len = np.mean([r["episode_len"] for r in recs[:4]])
+    last_len = np.mean([r["episode_len"] for r in recs[-4:]])
+    print(json.dumps({"first": first, "last": last, "first_len": first_len, "last_len": last_len}))
+    assert last > 1.1 * first
+    assert last_len > first_len
