@@ -238,11 +238,4 @@ class RFCPreferences(bpy.types.AddonPreferences):
 CLASSES = (RFC_OT_check_environment, RFC_OT_install_environment, RFCPreferences)
 
 
-def register():
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -6,11 +6,4 @@ from . import import_mocap, train
 CLASSES = import_mocap.CLASSES + train.CLASSES
 
 
-def register():
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)

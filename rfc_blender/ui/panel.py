@@ -131,11 +131,4 @@ class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
 CLASSES = (VIEW3D_PT_rfc_import, VIEW3D_PT_rfc_train, VIEW3D_PT_rfc_jobs)
 
 
-def register():
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)
