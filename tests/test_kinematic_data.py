@@ -22,7 +22,6 @@ def test_split_deterministic_disjoint_per_kind():
     assert not set(train) & set(test) and sorted(train + test) == list(range(len(names)))
     kinds = [motion_kind(names[i]) for i in test]
     assert kinds.count("dataset-2_run_normal") == 2 and kinds.count("dataset-2_walk_normal") == 1
-    assert split_clips(names, DataConfig(split_seed=1))[1] != test or True  # another seed may differ
     explicit = split_clips(names, DataConfig(test_clips=("dataset-2_walk_normal_003.bvh",)))
     assert [names[i] for i in explicit[1]] == ["dataset-2_walk_normal_003.bvh"]
     with pytest.raises(DatasetError):

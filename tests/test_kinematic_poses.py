@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from core.kinematic.evaluate import angle_errors, zero_velocity
+from core.kinematic.evaluate import angle_errors, diversity, zero_velocity
 from core.kinematic.poses import PoseLayout, features, heading, root_start, to_qpos, yaw_quat
 from core.rotations import quat_mul
 from kinematic_fixtures import clip_paths
@@ -77,3 +77,11 @@ def test_zero_velocity_hand_case():
     assert mae[0] == pytest.approx((0 + 1 + np.sqrt(2)) / 3)
     assert fae[0] == pytest.approx(np.sqrt(2))
     assert mae[1] == pytest.approx(np.sqrt(5)) and fae[1] == pytest.approx(np.sqrt(5))
+
+
+def test_diversity_hand_case():
+    pred = np.zeros((3, 1, 2, 2))
+    pred[1, 0, :, 0] = 3.0  # sample 1 is 3 away from 0; sample 2 = sample 0
+    # pairs (ordered): 0-1: 3, 1-2: 3, 0-2: 0 -> mean over the 6 ordered pairs = 12 / 6
+    assert diversity(pred) == pytest.approx(2.0)
+    assert diversity(pred[:1]) == 0.0

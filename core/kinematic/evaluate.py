@@ -4,7 +4,8 @@ Metrics (DESIGN.md): in joint-angle space = the humanoid's hinge angles (radians
 non-root hinges; root position and orientation are not part of it). Per window and
 forecast sample, d_k = || q_hat_k - q_k ||_2 over the hinges for each future frame k;
 MAE = mean_k d_k, FAE = d_f (the last frame, 2 s ahead). A stochastic method's figures
-are the mean over n_samples (10) samples, then the mean over windows.
+are the mean over n_samples (10) samples, then the mean over windows. APD (diversity of the
+samples, not in the paper's table) shows whether a CVAE's samples differ at all.
 
 A method is any callable (the hook for the physics-based dual policy, later)
 
@@ -27,6 +28,17 @@ def angle_errors(pred, true):
     """pred (S, B, f, n), true (B, f, n) hinge angles -> (mae (B,), fae (B,)), means over the S samples."""
     d = np.linalg.norm(np.asarray(pred, np.float64) - np.asarray(true, np.float64)[None], axis=-1)  # (S, B, f)
     return d.mean(axis=2).mean(axis=0), d[:, :, -1].mean(axis=0)
+
+
+def diversity(pred):
+    """Mean over windows, frames and sample pairs of || q_hat_i - q_hat_j ||_2 (the APD of
+    forecasting papers); pred (S, B, f, n) -> float, 0.0 for a single sample."""
+    pred = np.asarray(pred, np.float64)
+    s = pred.shape[0]
+    if s < 2:
+        return 0.0
+    d = np.linalg.norm(pred[:, None] - pred[None], axis=-1)  # (S, S, B, f)
+    return float(d.sum(axis=(0, 1)).mean() / (s * (s - 1)))
 
 
 def eval_set(data, clip_indices, past, future, stride=10):
@@ -64,7 +76,7 @@ def evaluate_method(name, forecast, es, n_samples=10, seed=0, physics_based=Fals
         raise ValueError(f"{name}: forecast has shape {pred.shape}, expected (samples, {', '.join(map(str, want))})")
     mae, fae = angle_errors(pred, es["future_hinges"])
     return {"method": name, "physics_based": bool(physics_based), "mae": float(mae.mean()), "fae": float(fae.mean()),
-            "samples": int(pred.shape[0]), "stochastic": bool(pred.shape[0] > 1 if stochastic is None else stochastic),
+            "samples": int(pred.shape[0]), "diversity": diversity(pred), "stochastic": bool(pred.shape[0] > 1 if stochastic is None else stochastic),
             **extra}
 
 
@@ -77,10 +89,10 @@ def format_table(rows, info):
              f"eval: {info['windows']} windows (every {info['stride']} frames) of {info['eval_clips']} held-out clips; "
              f"stochastic methods: mean of {info['samples']} samples",
              "",
-             f"{'method':<24} {'physics':>7} {'MAE':>8} {'FAE':>8}   budget"]
+             f"{'method':<24} {'physics':>7} {'MAE':>8} {'FAE':>8} {'APD':>7}   budget"]
     for r in rows:
         budget = r.get("budget") or "-"
-        lines.append(f"{r['method']:<24} {'yes' if r['physics_based'] else 'no':>7} {r['mae']:8.3f} {r['fae']:8.3f}   {budget}")
+        lines.append(f"{r['method']:<24} {'yes' if r['physics_based'] else 'no':>7} {r['mae']:8.3f} {r['fae']:8.3f} {r.get('diversity', 0.0):7.3f}   {budget}")
     return "\n".join(lines)
 
 
