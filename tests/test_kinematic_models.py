@@ -6,7 +6,7 @@ import torch
 from core.config_util import ConfigError, from_dict
 from core.jobs import Budget, read_progress
 from core.kinematic.dataset import load_clips
-from core.kinematic.models import KinematicJobConfig, load_forecaster
+from core.kinematic.models import KinematicJobConfig, forecast_qpos, load_forecaster
 from core.kinematic.train import train_kinematic
 from kinematic_fixtures import clip_paths, tiny_job
 
@@ -35,6 +35,10 @@ def test_cvae_loss_goes_down_and_samples(tmp_path, data):
     np.testing.assert_array_equal(a, b)
     assert np.abs(a - c).max() > 1e-4
     assert np.abs(a[0] - a[1]).max() > 1e-4  # samples of one call differ too
+    q = forecast_qpos(fc, data.qpos[2][:30], n_samples=2, seed=3)  # world qpos for the control policy
+    assert q.shape == (2, 60, data.layout.nq) and np.isfinite(q).all()
+    assert np.linalg.norm(q[:, 0, :2] - data.qpos[2][29, :2], axis=1).max() < 0.2  # continues from the past
+    np.testing.assert_allclose(np.linalg.norm(q[..., 3:7], axis=-1), 1.0, atol=1e-9)
 
 
 @pytest.mark.parametrize("model", ["erd", "aclstm"])

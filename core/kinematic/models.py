@@ -4,6 +4,7 @@
     net = make_model(job, dim)                  # CVAE | ERD | ACLSTM (nn.Module)
     fc = load_forecaster(job_dir)               # Forecaster
     fc(past_feats (B, p, D), n_samples, seed)   # -> (S, B, f, D) features (S = 1 if deterministic)
+    forecast_qpos(fc, past_qpos (p, nq), n, seed)  # -> (S, f, nq) world qpos (for the control policy)
 
 Every model has loss(window (B, p + f, D), generator) -> (loss, {term: float}) and
 forecast(past (B, p, D), n_samples, generator) -> (S, B, f, D), on normalized features.
@@ -105,3 +106,19 @@ def load_forecaster(path):
     model = make_model(job, meta["dim"])
     model.load_state_dict(d["model"])
     return Forecaster(model, Normalizer.from_state_dict(d["normalizer"]), meta, name=job.model)
+
+
+def forecast_qpos(forecaster, past_qpos, n_samples=1, seed=0):
+    """World-space forecast for the control policy (Alg. 1, line 11): past_qpos (p, nq) at the
+    model's rate -> (S, f, nq) qpos continuing from the last past frame's root position and heading.
+
+    The past's first frame has no predecessor, so its velocity features copy the second's
+    (training windows had the true one); the other p - 1 frames are exact.
+    """
+    from .poses import features, root_start, to_qpos
+
+    past_qpos = np.asarray(past_qpos, float)
+    fps = forecaster.meta["job"]["data"]["fps"]
+    feats = forecaster(features(past_qpos, fps)[None].astype(np.float32), n_samples, seed)[:, 0]
+    xy, h = root_start(past_qpos[-1])
+    return np.stack([to_qpos(f, fps, xy, h) for f in feats])
