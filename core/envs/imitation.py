@@ -95,8 +95,39 @@ class ImitationEnv:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         for i in range(self.num_envs):
-            self._reset_one(i, self.rng.integers(0, self.frames - 2))
+            self._new_episode(i)
         return self._observe(self._gather())
+
+    # ---- the reference, per env (a subclass may give every env its own, e.g. forecasts) ----
+    def _new_episode(self, i):
+        """Start env i's next episode at a random frame of the clip."""
+        self._reset_one(i, self.rng.integers(0, self.frames - 2))
+
+    def _ref_now(self):
+        """Reference quantities at each env's current frame: dict of (N, ...) arrays."""
+        t = self.t
+        return {"qpos": self.ref.qpos[t], "qvel": self.ref.qvel[t], "local": self.ref_local[t],
+                "ee_rel": self.ref_ee_rel[t], "lin_vel": self.ref_lin_vel[t], "ang_vel": self.ref_ang_vel[t],
+                "com": self.ref.com[t]}
+
+    def _ref_targets(self):
+        """(N, H) reference hinge angles of the frame each env steps to."""
+        return self.ref.qpos[np.minimum(self.t + 1, self.ref.frames - 1), 7:]
+
+    def _advance(self):
+        self.t = np.minimum(self.t + 1, self.ref.frames - 1)
+
+    def _episode_end(self):
+        """(N,) the episode reached its last frame."""
+        return self.t >= self.frames - 1
+
+    def _fall_height(self):
+        """Root height below which an env has fallen (scalar or (N,))."""
+        return self.ref.lowest_root_z - self.config.fall_margin_m
+
+    def _phase(self):
+        """(N, 1) progress through the episode's reference."""
+        return (self.t / max(self.ref.frames - 1, 1))[:, None]
 
     def reset_at(self, i, frame, noise=True):
         """Put env i at reference frame `frame` (with or without the start noise)."""
@@ -132,20 +163,19 @@ class ImitationEnv:
             raise ValueError(f"actions must have shape {(self.num_envs, self.act_dim)}, got {actions.shape}")
         actions = np.nan_to_num(actions, nan=0.0, posinf=0.0, neginf=0.0)
         pd_a, res_a = actions[:, :self.nh], actions[:, self.nh:]
-        nxt = np.minimum(self.t + 1, self.ref.frames - 1)
         if self.config.action_base == "reference":
-            targets = self.ref.qpos[nxt, 7:] + self.config.action_scale * pd_a
+            targets = self._ref_targets() + self.config.action_scale * pd_a
         else:
             targets = self.fixed_base + self.fixed_scale * pd_a
         before = self._gather(bodies_only=True)
         wrench = self._residual_wrench(res_a, before)
         blown = self._physics(targets, wrench)
-        self.t = nxt
+        self._advance()
         state = self._gather()
         reward, imitation, terms = self._reward(state, res_a)
         unstable = blown | ~np.isfinite(state["qpos"]).all(axis=1) | ~np.isfinite(state["qvel"]).all(axis=1) | (state["qacc"] > self.config.max_qacc)
-        fell = state["qpos"][:, 2] < self.ref.lowest_root_z - self.config.fall_margin_m
-        end = self.t >= self.frames - 1
+        fell = state["qpos"][:, 2] < self._fall_height()
+        end = self._episode_end()
         done = unstable | fell | end
         truncated = end & ~unstable & ~fell
         reward = np.where(unstable, 0.0, reward)
@@ -158,7 +188,7 @@ class ImitationEnv:
         self.unstable_total += int(unstable.sum())
         if done.any() and self.auto_reset:
             for i in np.flatnonzero(done):
-                self._reset_one(i, self.rng.integers(0, self.frames - 2))
+                self._new_episode(i)
             fresh = self._gather()
             obs[done] = self._observe(fresh)[done]
         return obs.astype(np.float32), reward, done, info
@@ -218,25 +248,24 @@ class ImitationEnv:
         head = heading_quat(root_q)
         dehead = quat_mul(quat_conj(head), root_q)
         lin = inverse_rotate(head, qvel[:, 0:3])
-        phase = ((self.t - 0) / max(self.ref.frames - 1, 1))[:, None]
-        return np.concatenate([qpos[:, 2:3], dehead, qpos[:, 7:], lin, qvel[:, 3:6], qvel[:, 6:], phase], axis=1)
+        return np.concatenate([qpos[:, 2:3], dehead, qpos[:, 7:], lin, qvel[:, 3:6], qvel[:, 6:], self._phase()], axis=1)
 
     def _reward(self, s, res_a):
         """(total (N,), imitation without the residual term (N,), {term: (N,)})."""
-        rc, t = self.reward_config, self.t
+        rc, ref = self.reward_config, self._ref_now()
         qpos, qvel = s["qpos"], s["qvel"]
         root_q = qpos[:, 3:7]
         head = heading_quat(root_q)
         sim_local = R.local_quats(s["xquat"], self.parents)
         sim_ee = inverse_rotate(head[:, None], s["xpos"][:, self.ee] - qpos[:, None, :3])
         terms = {
-            "pose": R.pose_term(sim_local, self.ref_local[t], rc.k_pose),
-            "vel": R.velocity_term(qvel[:, 6:], self.ref.qvel[t, 6:], rc.k_vel),
-            "ee": R.end_effector_term(sim_ee, self.ref_ee_rel[t], rc.k_ee),
-            "root": R.root_term(qpos[:, 2], self.ref.qpos[t, 2], root_q, self.ref.qpos[t, 3:7], rc.k_root),
-            "root_vel": R.root_velocity_term(inverse_rotate(head, qvel[:, 0:3]), self.ref_lin_vel[t], qvel[:, 3:6],
-                                             self.ref_ang_vel[t], rc.k_root_vel),
-            "com": R.com_term(s["com"], self.ref.com[t], rc.k_com),
+            "pose": R.pose_term(sim_local, ref["local"], rc.k_pose),
+            "vel": R.velocity_term(qvel[:, 6:], ref["qvel"][:, 6:], rc.k_vel),
+            "ee": R.end_effector_term(sim_ee, ref["ee_rel"], rc.k_ee),
+            "root": R.root_term(qpos[:, 2], ref["qpos"][:, 2], root_q, ref["qpos"][:, 3:7], rc.k_root),
+            "root_vel": R.root_velocity_term(inverse_rotate(head, qvel[:, 0:3]), ref["lin_vel"], qvel[:, 3:6],
+                                             ref["ang_vel"], rc.k_root_vel),
+            "com": R.com_term(s["com"], ref["com"], rc.k_com),
         }
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
                    "com": rc.w_com}
