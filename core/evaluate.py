@@ -15,45 +15,67 @@ GRAVITY = 9.81
 CONTACT_HEIGHT_M = 0.02
 
 
+class Recorder:
+    """Per-frame record of env `i`: qpos, body poses, residual forces, foot contacts, penetration."""
+
+    FIELDS = ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "penetration")
+
+    def __init__(self, env, i=0):
+        self.env, self.data = env, env.datas[i]
+        plan = env.humanoid.plan
+        self.foot_index = [k for k, p in enumerate(plan) if p.role == "foot"]
+        self.feet = [int(env.humanoid.body_ids[k]) for k in self.foot_index]
+        self.floor = env.model.geom("floor").id
+        self.rows = {k: [] for k in self.FIELDS}
+        self.slots = len(env.residual.body_ids) if env.config.residual_mode == "explicit" else int(env.residual.dim > 0)
+
+    def record(self, force=None, point=None):
+        """Append the current state; force/point (M, 3) world (zeros when None)."""
+        env, data, rows = self.env, self.data, self.rows
+        zero = np.zeros((self.slots, 3))
+        rows["qpos"].append(data.qpos.copy())
+        rows["body_pos"].append(data.xpos[env.humanoid.body_ids].copy())
+        rows["body_quat"].append(data.xquat[env.humanoid.body_ids].copy())
+        rows["residual_force"].append(zero if force is None else force)
+        rows["residual_point"].append(zero if point is None else point)
+        mujoco.mj_collision(env.model, data)
+        touching, depth = set(), 0.0
+        for c in data.contact[:data.ncon]:
+            if self.floor in (c.geom1, c.geom2):
+                other = c.geom2 if c.geom1 == self.floor else c.geom1
+                touching.add(int(env.model.geom_bodyid[other]))
+                depth = max(depth, -float(c.dist))
+        rows["foot_contact"].append([f in touching for f in self.feet])
+        rows["penetration"].append(depth)
+
+    def arrays(self):
+        out = {k: np.array(v) for k, v in self.rows.items()}
+        out["foot_index"] = np.array(self.foot_index, dtype=int)
+        return out
+
+
+def policy_action(policy, obs):
+    """The policy's mean action for one env's observation, as a (1, act_dim) float64 array."""
+    return np.asarray(policy(obs[None] if obs.ndim == 1 else obs), dtype=np.float64).reshape(1, -1)
+
+
 def play(env, policy, start=0):
     """Run env 0 from reference frame `start` with the mean action until a fall or the clip's end."""
     env.auto_reset = False
     env.reset(seed=0)
     env.reset_at(0, start, noise=False)
     obs = env._observe(env._gather())
-    model, data = env.model, env.datas[0]
-    feet = [env.humanoid.body_ids[i] for i, p in enumerate(env.humanoid.plan) if p.role == "foot"]
-    floor = model.geom("floor").id
-    rec = {k: [] for k in ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "penetration")}
-
-    def record(force, point):
-        rec["qpos"].append(data.qpos.copy())
-        rec["body_pos"].append(data.xpos[env.humanoid.body_ids].copy())
-        rec["body_quat"].append(data.xquat[env.humanoid.body_ids].copy())
-        rec["residual_force"].append(force)
-        rec["residual_point"].append(point)
-        mujoco.mj_collision(model, data)
-        touching, depth = set(), 0.0
-        for c in data.contact[:data.ncon]:
-            if floor in (c.geom1, c.geom2):
-                other = c.geom2 if c.geom1 == floor else c.geom1
-                touching.add(int(model.geom_bodyid[other]))
-                depth = max(depth, -float(c.dist))
-        rec["foot_contact"].append([f in touching for f in feet])
-        rec["penetration"].append(depth)
-
-    m = env.residual.dim and (len(env.residual.body_ids) if env.config.residual_mode == "explicit" else 1)
-    record(np.zeros((m, 3)), np.zeros((m, 3)))
+    rec = Recorder(env)
+    rec.record()
     fall = None
     while True:
-        action = policy(obs[None] if obs.ndim == 1 else obs)
-        obs, _, done, info = env.step(np.asarray(action, dtype=np.float64).reshape(1, -1))
-        record(info["residual_vectors"][0], info["residual_points"][0])
+        obs, _, done, info = env.step(policy_action(policy, obs))
+        rec.record(info["residual_vectors"][0], info["residual_points"][0])
         if info["fell"][0] or info["unstable"][0]:
             fall = int(env.t[0])
         if done[0]:
             break
-    out = {k: np.array(v) for k, v in rec.items()}
+    out = rec.arrays()
     out["fall_frame"] = fall
     return out
 
@@ -64,19 +86,7 @@ def metrics_of(run, reference, mass_kg, start=0):
     ref = reference.body_pos[start:start + f]
     mpjpe = float(np.linalg.norm(run["body_pos"] - ref, axis=2).mean() * 1000)
     mags = np.linalg.norm(run["residual_force"], axis=2).sum(axis=1)[1:] if run["residual_force"].size else np.zeros(1)
-    feet = run["foot_contact"]
-    skate = 0.0
-    if feet.size and f > 1:
-        foot_ids = [i for i, n in enumerate(reference.body_names)]
-        pos = run["body_pos"]
-        # Horizontal speed of a foot between two frames in which it touches the floor.
-        speeds = []
-        plan_feet = [reference.body_names.index(n) for n in reference.ee_names if "foot" in n.lower() or "toe" in n.lower()]
-        for k, b in enumerate(plan_feet[:feet.shape[1]]):
-            both = feet[1:, k] & feet[:-1, k]
-            v = np.linalg.norm(np.diff(pos[:, b, :2], axis=0), axis=1) * reference.fps
-            speeds.extend(v[both].tolist())
-        skate = float(np.mean(speeds)) if speeds else 0.0
+    skate = foot_skating(run, reference.fps)
     return {
         "mpjpe_mm": round(mpjpe, 2),
         "success": run["fall_frame"] is None,
@@ -88,6 +98,17 @@ def metrics_of(run, reference, mass_kg, start=0):
         "foot_skating_m_s": round(skate, 4),
         "ground_penetration_mm": round(float(run["penetration"].max() * 1000), 2),
     }
+
+
+def foot_skating(run, fps):
+    """Mean horizontal speed (m/s) of a foot between two frames in which it touches the floor."""
+    feet, pos = run["foot_contact"], run["body_pos"]
+    speeds = []
+    for k, b in enumerate(run["foot_index"]):
+        both = feet[1:, k] & feet[:-1, k]
+        v = np.linalg.norm(np.diff(pos[:, b, :2], axis=0), axis=1) * fps
+        speeds.extend(v[both].tolist())
+    return float(np.mean(speeds)) if speeds else 0.0
 
 
 def evaluate_job(job_dir):

@@ -125,6 +125,9 @@ class ImitationEnv:
         """Root height below which an env has fallen (scalar or (N,))."""
         return self.ref.lowest_root_z - self.config.fall_margin_m
 
+    def _end_of_step(self, done):
+        """Called after rewards and episode ends are known, before the next observation."""
+
     def _phase(self):
         """(N, 1) progress through the episode's reference."""
         return (self.t / max(self.ref.frames - 1, 1))[:, None]
@@ -134,21 +137,25 @@ class ImitationEnv:
         self._reset_one(i, frame, noise)
 
     def _reset_one(self, i, frame, noise=True):
-        d, ref = self.datas[i], self.ref
+        self._place(i, self.ref.qpos[frame], self.ref.qvel[frame], noise)
+        self.t[i] = self.start[i] = frame
+
+    def _place(self, i, qpos, qvel, noise=True):
+        """Set env i to a state (with the start noise), above the floor; returns the lift (m)."""
+        d = self.datas[i]
         mujoco.mj_resetData(self.model, d)
-        d.qpos[:] = ref.qpos[frame]
-        d.qvel[:] = ref.qvel[frame]
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
         if noise and self.config.init_noise > 0:
             d.qpos[7:] += self.rng.normal(0, self.config.init_noise, self.nh)
             d.qvel[:] += self.rng.normal(0, self.config.init_noise, self.model.nv)
-        d.ctrl[:] = ref.qpos[frame, 7:]
+        d.ctrl[:] = qpos[7:]
         # Mocap feet often dip into the floor: start above it, or contacts explode.
         mujoco.mj_kinematics(self.model, d)
-        low = lowest_geom_z(self.model, d)
-        if low < 0:
-            d.qpos[2] -= low
+        low = min(lowest_geom_z(self.model, d), 0.0)
+        d.qpos[2] -= low
         mujoco.mj_forward(self.model, d)
-        self.t[i] = self.start[i] = frame
+        return -low
 
     def state_dict(self):
         return {"rng": self.rng.bit_generator.state}
@@ -180,6 +187,7 @@ class ImitationEnv:
         truncated = end & ~unstable & ~fell
         reward = np.where(unstable, 0.0, reward)
         imitation = np.where(unstable, 0.0, imitation)
+        self._end_of_step(done)
         obs = self._observe(state)
         obs[unstable] = 0.0
         info = {"terms": terms, "imitation_reward": imitation, "truncated": truncated, "unstable": unstable,

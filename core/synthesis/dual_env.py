@@ -1,0 +1,130 @@
+"""The control half of dual-policy control: an RFC policy that tracks kinematic forecasts.
+
+Each episode starts at a random frame of a training clip with its real past (p frames);
+the kinematic policy forecasts f frames from that past, the control policy tracks them, and
+every f steps the next forecast starts from the *simulated* past, n segments per episode
+(Alg. 1). The action is a residual on the forecast joint angles (u = q_hat + du, the
+imitation env's 'reference' action base) plus the residual forces. The observation is the
+imitation env's (humanoid state, phase in the segment) plus the reference state: the next
+forecast frame's hinge angles relative to the current ones, its root height, and its root
+position relative to the humanoid's, in the heading frame.
+"""
+import mujoco
+import numpy as np
+
+from ..envs.frames import heading_quat, inverse_rotate
+from ..envs.imitation import ImitationEnv
+from .segments import reference_from_qpos, tracking_arrays
+
+
+class DualEnv(ImitationEnv):
+    """VecEnv of control policies tracking forecasts (same protocol as ImitationEnv)."""
+
+    def __init__(self, humanoid, clips, train_indices, forecaster, config=None, reward=None, seed=0,
+                 segments=5, lift_m=0.0):
+        """clips: core.kinematic.dataset.ClipData (unlifted qpos at the policy rate);
+        forecaster: core.kinematic.models.Forecaster; lift_m: metres added to the data's and
+        the forecasts' heights so that feet meet the floor; segments: forecasts per episode
+        (0: never ends, for synthesis)."""
+        self.clips, self.forecaster, self.lift = clips, forecaster, float(lift_m)
+        self.past, self.future = forecaster.past, forecaster.future
+        self.train = [i for i in train_indices if clips.qpos[i].shape[0] > self.past + 1]
+        if not self.train:
+            raise ValueError(f"no training clip is longer than the kinematic policy's past ({self.past} frames)")
+        self.segments = int(segments)
+        first = clips.qpos[self.train[0]].copy()
+        first[:, 2] += self.lift
+        ref = reference_from_qpos(humanoid, first, clips.fps)
+        data_low = min(float(clips.qpos[i][:, 2].min()) for i in self.train) + self.lift
+        super().__init__(humanoid, ref, config, reward, seed)
+        self.fall_z = data_low - self.config.fall_margin_m
+        n, f = self.num_envs, self.future
+        self.history = np.zeros((n, self.past, self.model.nq))
+        self.seg = {}
+        self.k = np.zeros(n, dtype=int)
+        self.seg_count = np.zeros(n, dtype=int)
+        self.scratch = mujoco.MjData(self.model)
+        self.obs_dim += self.nh + 4
+        self.forecast_seed = int(seed) * 1_000_003
+
+    # ---- episodes and segments -----------------------------------------------------------
+    def _new_episode(self, i):
+        c = self.train[self.rng.integers(len(self.train))]
+        q = self.clips.qpos[c]
+        s = int(self.rng.integers(self.past - 1, q.shape[0] - 1))
+        qvel = np.zeros(self.model.nv)
+        mujoco.mj_differentiatePos(self.model, qvel, 1.0 / self.clips.fps, q[s - 1], q[s])
+        start = q[s].copy()
+        start[2] += self.lift
+        extra = self._place(i, start, qvel)
+        self.history[i] = q[s - self.past + 1:s + 1]
+        self.history[i, :, 2] += extra  # keep the past consistent with the (possibly lifted) state
+        self.seg_count[i] = 0
+        self._forecast([i])
+
+    def _forecast(self, envs):
+        """New segments for `envs` from their (simulated) pasts, batched through the model."""
+        from ..kinematic.poses import features, root_start, to_qpos
+
+        fps = self.clips.fps
+        past = np.stack([features(self.history[i], fps) for i in envs]).astype(np.float32)
+        self.forecast_seed += 1
+        feats = self.forecaster(past, 1, seed=self.forecast_seed)[0]  # (B, f, D)
+        for b, i in enumerate(envs):
+            xy, h = root_start(self.history[i, -1])
+            q = to_qpos(feats[b], fps, xy, h)
+            seg_q = np.concatenate([self.datas[i].qpos[None].copy(), q], axis=0)
+            seg_q[1:, 2] += self.lift
+            arrays = tracking_arrays(reference_from_qpos(self.humanoid, seg_q, fps, self.scratch), self.parents)
+            for key, value in arrays.items():
+                if key not in self.seg:
+                    self.seg[key] = np.zeros((self.num_envs,) + value.shape)
+                self.seg[key][i] = value
+            self.k[i] = 0
+
+    # ---- ImitationEnv hooks ----------------------------------------------------------------
+    def _ref_now(self):
+        idx = (np.arange(self.num_envs), self.k)
+        return {key: value[idx] for key, value in self.seg.items()}
+
+    def _ref_targets(self):
+        return self.seg["qpos"][np.arange(self.num_envs), np.minimum(self.k + 1, self.future), 7:]
+
+    def _advance(self):
+        self.k = np.minimum(self.k + 1, self.future)
+        now = np.array([d.qpos for d in self.datas])
+        now[:, 2] -= self.lift
+        self.history = np.concatenate([self.history[:, 1:], now[:, None]], axis=1)
+
+    def _episode_end(self):
+        if self.segments <= 0:
+            return np.zeros(self.num_envs, dtype=bool)
+        return (self.k >= self.future) & (self.seg_count >= self.segments - 1)
+
+    def _fall_height(self):
+        return self.fall_z
+
+    def _end_of_step(self, done):
+        due = np.flatnonzero((self.k >= self.future) & ~done)
+        if due.size:
+            self.seg_count[due] += 1
+            self._forecast(list(due))
+
+    def _phase(self):
+        return (self.k / self.future)[:, None]
+
+    def _observe(self, s):
+        base = super()._observe(s)
+        n = np.arange(self.num_envs)
+        target = self.seg["qpos"][n, np.minimum(self.k + 1, self.future)]
+        head = heading_quat(s["qpos"][:, 3:7])
+        offset = inverse_rotate(head, target[:, :3] - s["qpos"][:, :3])
+        return np.concatenate([base, target[:, 7:] - s["qpos"][:, 7:], target[:, 2:3], offset], axis=1)
+
+    def reset(self, seed=None):
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+            self.forecast_seed = int(seed) * 1_000_003
+        for i in range(self.num_envs):
+            self._new_episode(i)
+        return self._observe(self._gather())

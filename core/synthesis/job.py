@@ -1,0 +1,109 @@
+"""The control-policy job of dual-policy control: config, and what it builds.
+
+Config JSON (unknown keys are errors):
+    {"kinematic": "jobs/cvae", "segments": 5, "env": {EnvConfig}, "reward_preset": "ballet",
+     "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0}
+The clips, their skeleton and the train/test split are the kinematic model's.
+"""
+import dataclasses
+import os
+
+import mujoco
+import numpy as np
+
+from ..config_util import ConfigError, from_dict, to_dict
+from ..envs.config import EnvConfig, reward_config
+from ..jobs import Budget
+from ..ppo.config import ppo_config
+
+TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed"}
+
+
+@dataclasses.dataclass
+class DualJob:
+    kinematic: str
+    segments: int
+    env: EnvConfig
+    reward_preset: str
+    reward: object
+    ppo_preset: str
+    ppo: object
+    budget: Budget
+    seed: int
+
+    def to_dict(self):
+        return {"kinematic": self.kinematic, "segments": self.segments, "env": to_dict(self.env),
+                "reward_preset": self.reward_preset, "reward": to_dict(self.reward), "ppo_preset": self.ppo_preset,
+                "ppo": to_dict(self.ppo), "budget": to_dict(self.budget), "seed": self.seed}
+
+    def identity(self):
+        d = self.to_dict()
+        d.pop("budget")
+        d.pop("ppo")
+        d["env"].pop("num_threads", None)
+        return d
+
+
+def resolve_dual(raw):
+    if not isinstance(raw, dict):
+        raise ConfigError("the dual-policy job config must be a JSON object")
+    unknown = sorted(set(raw) - TOP_KEYS)
+    if unknown:
+        raise ConfigError(f"unknown setting(s) {', '.join(map(repr, unknown))}; known: {', '.join(sorted(TOP_KEYS))}")
+    if not raw.get("kinematic"):
+        raise ConfigError("the job needs 'kinematic': a trained kinematic policy (python -m core train-kinematic)")
+    seed = int(raw.get("seed", 0))
+    ppo = dict(raw.get("ppo") or {})
+    ppo.setdefault("seed", seed)
+    return DualJob(kinematic=os.path.abspath(raw["kinematic"]), segments=int(raw.get("segments", 5)),
+                   env=from_dict(EnvConfig, raw.get("env") or {}, "env"),
+                   reward_preset=raw.get("reward_preset", "ballet"),
+                   reward=reward_config(raw.get("reward_preset", "ballet"), **(raw.get("reward") or {})),
+                   ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
+                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed)
+
+
+@dataclasses.dataclass
+class DualProblem:
+    humanoid: object
+    clips: object
+    train: list
+    test: list
+    forecaster: object
+    lift_m: float
+
+
+def floor_lift(humanoid, clips):
+    """Metres to add to the data's heights so that feet meet the floor (mean over clips' first frames)."""
+    from ..reference import lowest_geom_z
+
+    data = mujoco.MjData(humanoid.model)
+    lows = []
+    for q in clips.qpos:
+        data.qpos[:] = q[0]
+        mujoco.mj_kinematics(humanoid.model, data)
+        lows.append(lowest_geom_z(humanoid.model, data))
+    return -float(np.mean(lows))
+
+
+def build_dual(job):
+    """The humanoid, clips (the kinematic model's), split, forecaster and floor lift of a job."""
+    from ..kinematic.dataset import expand_clips, load_clips
+    from ..kinematic.models import load_forecaster
+
+    fc = load_forecaster(job.kinematic)
+    d = fc.meta["job"]["data"]
+    clips = load_clips(expand_clips(d["clips"]), d.get("asf"), d.get("fps", 30.0), signature=fc.meta.get("signature"))
+    train_names = set(fc.meta.get("train_clips") or clips.names)
+    train = [i for i, n in enumerate(clips.names) if n in train_names]
+    test = [i for i in range(len(clips.names)) if i not in train]
+    return DualProblem(clips.humanoid, clips, train, test, fc, floor_lift(clips.humanoid, clips))
+
+
+def make_dual_env(job, problem, num_envs=None, segments=None, seed=None, **env_overrides):
+    from .dual_env import DualEnv
+
+    cfg = dataclasses.replace(job.env, **({"num_envs": num_envs} if num_envs else {}), **env_overrides)
+    return DualEnv(problem.humanoid, problem.clips, problem.train, problem.forecaster, cfg, job.reward,
+                   seed=job.seed if seed is None else seed,
+                   segments=job.segments if segments is None else segments, lift_m=problem.lift_m)
