@@ -1,0 +1,31 @@
+"""`python -m core synthesize DIR --seconds S --seed N --out result.npz [--json]`."""
+import json
+import os
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("synthesize", help="play kinematic + control policy for any length (new motion)",
+                              description="Never-ending motion from a dual-policy job: writes result.npz in the "
+                                          "layout of `evaluate`, so the same bake applies.")
+    p.add_argument("job_dir", metavar="DIR", help="a train-dual job directory")
+    p.add_argument("--seconds", type=float, default=60.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="result .npz to write")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+
+
+def run(args):
+    from ..cli import CommandError
+    from ..synthesis.synthesize import save_result, synthesize
+
+    if not os.path.exists(os.path.join(args.job_dir, "policy.pt")):
+        raise CommandError(f"{args.job_dir}: no policy.pt (train it with python -m core train-dual)")
+    if not args.seconds > 0:
+        raise CommandError("--seconds must be positive")
+    run_ = synthesize(args.job_dir, args.seconds, args.seed)
+    save_result(run_, args.out)
+    figures = {"seconds": args.seconds, "frames": int(run_["qpos"].shape[0]), "falls": int(run_["falls"]),
+               "wall_s": round(run_["wall_s"], 2), "realtime_factor": round(run_["realtime_factor"], 1),
+               "distance_m": round(float(abs(run_["qpos"][-1, :2] - run_["qpos"][0, :2]).sum()), 2), "out": args.out}
+    print(json.dumps(figures) if args.json else "\n".join(f"{k:16s} {v}" for k, v in figures.items()))
+    return 0

@@ -1,0 +1,70 @@
+"""`python -m core train-dual (CONFIG.json | --kinematic DIR) --job-dir DIR [...] [--resume]`."""
+import json
+import os
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("train-dual", help="train the control policy of dual-policy control (Alg. 1)",
+                              description="Train an RFC policy that tracks a kinematic policy's forecasts from "
+                                          "the simulated past (n segments per episode).")
+    p.add_argument("config", nargs="?", help="job config JSON (see core/synthesis/job.py)")
+    p.add_argument("--kinematic", help="a trained kinematic policy's job dir (python -m core train-kinematic)")
+    p.add_argument("--mode", choices=("off", "implicit", "explicit"))
+    p.add_argument("--segments", type=int, help="forecasts per training episode (default 5)")
+    p.add_argument("--minutes", type=float)
+    p.add_argument("--iterations", type=int)
+    p.add_argument("--samples", type=int)
+    p.add_argument("--envs", type=int)
+    p.add_argument("--threads", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--job-dir", required=True)
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+
+
+def run(args):
+    from ..cli import CommandError
+    from ..jobs import run_training
+    from ..jobs.files import read_json, write_json
+    from ..synthesis.job import build_dual, make_dual_env, resolve_dual
+
+    saved = os.path.join(args.job_dir, "config.json")
+    if args.config:
+        with open(args.config) as f:
+            raw = json.load(f)
+    elif args.resume and os.path.exists(saved) and not args.kinematic:
+        raw = read_json(saved)
+    elif args.kinematic:
+        raw = {"kinematic": args.kinematic}
+    else:
+        raise CommandError("give a CONFIG.json or --kinematic DIR (or --resume in an existing job)")
+    if args.kinematic:
+        raw["kinematic"] = os.path.abspath(args.kinematic)
+    env = dict(raw.get("env") or {})
+    for key, value in (("residual_mode", args.mode), ("num_envs", args.envs), ("num_threads", args.threads)):
+        if value:
+            env[key] = value
+    raw["env"] = env
+    if args.segments:
+        raw["segments"] = args.segments
+    budget = {k: v for k, v in (("minutes", args.minutes), ("iterations", args.iterations), ("samples", args.samples)) if v}
+    if budget:
+        raw["budget"] = budget
+    if args.seed is not None:
+        raw["seed"] = args.seed
+        raw["ppo"] = {**(raw.get("ppo") or {}), "seed": args.seed}
+    job = resolve_dual(raw)
+    problem = build_dual(job)
+    os.makedirs(args.job_dir, exist_ok=True)
+    write_json(saved, job.to_dict())
+
+    def on_iteration(rec):
+        if not args.quiet:
+            print(f"iter {rec['iteration']:4d}  samples {rec['samples']:8d}  return {rec.get('imitation_return') or 0:.3f}  "
+                  f"len {rec.get('episode_len') or 0:6.1f}  eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
+
+    result = run_training(lambda: make_dual_env(job, problem), job.ppo, job.budget, args.job_dir, resume=args.resume,
+                          job_config=job.identity(), on_iteration=on_iteration)
+    if not args.quiet:
+        print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
+    return 0

@@ -1,0 +1,62 @@
+"""Never-ending motion: the kinematic and the control policy played together for any length.
+
+    run = synthesize(job_dir, seconds=600, seed=3)
+writes nothing itself; `save_result` writes the evaluate layout (qpos, body_pos, body_quat,
+residual_force, residual_point, foot_contact, ref_body_pos, body_names, fps), so the same
+bake code applies. A fall is counted and the character restarts from a fresh stretch of
+the data, so the result always has the length asked for.
+"""
+import os
+import time
+
+import numpy as np
+
+from ..evaluate import Recorder, policy_action
+
+
+def synthesize(job_dir, seconds, seed=0, progress=None):
+    """Play for `seconds` (simulated); returns dict of arrays plus falls, wall_s, speed."""
+    from ..jobs import load_policy
+    from ..jobs.files import read_json
+    from .job import build_dual, make_dual_env, resolve_dual
+
+    job = resolve_dual(read_json(os.path.join(job_dir, "config.json")))
+    problem = build_dual(job)
+    policy = load_policy(job_dir)
+    env = make_dual_env(job, problem, num_envs=1, segments=0, seed=seed, num_threads=1, init_noise=0.0)
+    env.auto_reset = False
+    obs = env.reset(seed=seed)[0]
+    rec = Recorder(env)
+    rec.record()
+    ref_pos = [env.seg["qpos"][0, 0, :3].copy()]
+    steps = int(round(seconds * env.config.policy_fps))
+    falls, t0 = 0, time.perf_counter()
+    for k in range(steps):
+        obs, _, done, info = env.step(policy_action(policy, obs))
+        obs = obs[0]
+        rec.record(info["residual_vectors"][0], info["residual_points"][0])
+        ref_pos.append(env._ref_now()["qpos"][0, :3].copy())
+        if done[0]:
+            falls += 1
+            env._new_episode(0)
+            obs = env._observe(env._gather())[0]
+        if progress and k % 300 == 0:
+            progress(k, steps)
+    wall = time.perf_counter() - t0
+    out = rec.arrays()
+    out.update(falls=falls, wall_s=wall, realtime_factor=seconds / wall if wall > 0 else float("inf"),
+               body_names=[p.name for p in env.humanoid.plan], fps=env.config.policy_fps,
+               residual_mode=env.config.residual_mode, root_ref=np.array(ref_pos))
+    return out
+
+
+def save_result(run, path):
+    """Write a synthesis run as .npz in evaluate's layout (atomically)."""
+    from ..jobs.files import atomic_write
+
+    arrays = {k: v for k, v in run.items() if k not in ("penetration", "falls", "wall_s", "realtime_factor")}
+    arrays["body_names"] = np.array(run["body_names"])
+    arrays["fps"] = np.array(run["fps"])
+    arrays["residual_mode"] = np.array(run["residual_mode"])
+    arrays["falls"] = np.array(run["falls"])
+    atomic_write(path, lambda f: np.savez(f, **arrays))
