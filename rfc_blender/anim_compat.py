@@ -4,15 +4,35 @@
 - 4.4+ (slotted actions): action -> slot (what it animates) + layer -> keyframe strip ->
   channelbag (per slot) -> fcurves. 4.4/4.5 keep `Action.fcurves` as a legacy proxy;
   5.0 removed it. An object plays a slot through `animation_data.action_slot`.
+  `channelbag.fcurves.new` takes a `group_name` from 5.0 on; on 4.4/4.5 the F-Curve is
+  put into a `channelbag.groups` entry afterwards.
+
+One more version difference lives here because it has no better home: `exit_process`
+(the end of a process that runs Blender as the `bpy` module).
 
 Keys are written in bulk with `keyframe_points.add(n)` + `foreach_set('co', ...)`,
 hundreds of times faster than per-frame `keyframe_insert`.
 """
+import os
+import sys
+
 import bpy
 import numpy as np
 
 SLOTTED = bpy.app.version >= (4, 4, 0)
 """True when actions have slots, layers, strips and channelbags."""
+
+
+def _fcurves_new_takes_group():
+    """True when `channelbag.fcurves.new` has a `group_name` parameter (5.0+; not 4.4/4.5)."""
+    rna = getattr(bpy.types, "ActionChannelbagFCurves", None)
+    if rna is None:
+        return False
+    new = rna.bl_rna.functions.get("new")
+    return new is not None and "group_name" in new.parameters.keys()
+
+
+_NEW_TAKES_GROUP = SLOTTED and _fcurves_new_takes_group()
 
 _LINEAR = 1
 """Enum value of 'LINEAR' in Keyframe.interpolation (CONSTANT=0, LINEAR=1, BEZIER=2)."""
@@ -39,9 +59,14 @@ def new_action(obj, name):
 
 def new_fcurve(fcurves, data_path, index, group):
     """A new F-Curve in `fcurves` (from `new_action`), filed under the channel group `group`."""
-    if SLOTTED:
+    if _NEW_TAKES_GROUP:
         return fcurves.new(data_path, index=index, group_name=group)
-    return fcurves.new(data_path, index=index, action_group=group)
+    if not SLOTTED:
+        return fcurves.new(data_path, index=index, action_group=group)
+    fcurve = fcurves.new(data_path, index=index)  # 4.4/4.5: group it afterwards
+    groups = fcurves.data.groups  # the channelbag's
+    fcurve.group = groups.get(group) or groups.new(group)
+    return fcurve
 
 
 def object_fcurves(obj):
@@ -95,3 +120,20 @@ def write_keys(fcurve, frames, values, linear=True):
         except (TypeError, ValueError, RuntimeError, AttributeError):  # no bulk enum access: keep Bezier, exact on the keys
             pass
     fcurve.update()
+
+
+def exit_process(status=0):
+    """End a script that runs Blender as the `bpy` module with exit status `status`.
+
+    The `bpy` module builds of 4.2 and 4.5 (bpy==4.2.23, 4.5.15) crash (4.2: SIGSEGV in
+    `bpy_class_free` from a C++ static destructor) or hang (4.5: a destructor waits on a
+    thread) after Python has finalized, once a property with a Python `update` or `poll`
+    callback was registered, as this add-on's settings are. There the process leaves with
+    `os._exit` after flushing; 5.0+ and Blender itself (`blender -b -P`) exit normally.
+    Does not return.
+    """
+    if bpy.app.binary_path == "" and bpy.app.version < (5, 0, 0):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(int(status or 0))
+    sys.exit(status)

@@ -324,4 +324,9 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    if "rfc_blender" in sys.modules:  # bpy is loaded: 4.2/4.5 bpy modules crash or hang at a normal exit
+        from rfc_blender import anim_compat
+
+        anim_compat.exit_process(status)
+    sys.exit(status)

@@ -2,9 +2,8 @@
 save in one call, the saved .blend holds the baked action and arrows; --help; errors exit 1."""
 import os
 import subprocess
-import sys
 
-from blender.runner import ROOT, run_script
+from blender.runner import BPY_PYTHON, ROOT, run_script
 
 from core.mocap.synthetic import write_walk_bvh
 
@@ -13,7 +12,7 @@ BATCH = ROOT / "rfc_blender" / "batch.py"
 
 def batch(tmp_path, *args, timeout=240):
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
-    return subprocess.run([sys.executable, str(BATCH), *map(str, args)], cwd=tmp_path, env=env,
+    return subprocess.run([BPY_PYTHON, str(BATCH), *map(str, args)], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=timeout)
 
 

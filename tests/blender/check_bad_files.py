@@ -32,4 +32,4 @@ def main(spec):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    common.run(main)

@@ -46,4 +46,4 @@ def main(wheel_dir):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    common.run(main)

@@ -111,4 +111,4 @@ def hand_keyed(scene):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    common.run(main)

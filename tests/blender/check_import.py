@@ -47,4 +47,4 @@ def main(path, asf="", max_frames=300):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    common.run(main)

@@ -58,4 +58,4 @@ def main(zip_path, bvh):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    common.run(main)

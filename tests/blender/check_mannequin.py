@@ -49,4 +49,4 @@ def main(workdir):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    common.run(main)

@@ -6,6 +6,7 @@ failed check raises, so the process exits non-zero with a traceback on stderr.
 import json
 import pathlib
 import sys
+import traceback
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 RESULT_TAG = "RFC_RESULT "
@@ -19,6 +20,27 @@ def use_source_tree():
 
     rfc_blender.register()
     return rfc_blender
+
+
+def run(main):
+    """Run `main(*sys.argv[1:])` and end the process (see `anim_compat.exit_process`).
+
+    The bpy 4.2/4.5 module builds crash or hang at exit once the add-on registered its
+    settings; this ends the process with status 0, or 1 after printing the traceback.
+    """
+    try:
+        main(*sys.argv[1:])
+        status = 0
+    except Exception:
+        traceback.print_exc()
+        status = 1
+    if "bpy" not in sys.modules:
+        sys.exit(status)
+    if str(ROOT) not in sys.path:  # check_install.py keeps the source tree off sys.path
+        sys.path.append(str(ROOT))
+    from rfc_blender import anim_compat
+
+    anim_compat.exit_process(status)
 
 
 def result(**values):

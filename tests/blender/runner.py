@@ -1,7 +1,9 @@
 """Run bpy test scripts in their own process (bpy loads once per process and keeps state).
 
 Each `tests/test_blender_*.py` test calls `run_script("check_x.py", args...)`: the script
-runs with this interpreter (the venv's, which has the bpy module), a scratch Blender user
+runs with this interpreter (the venv's, which has the bpy module) or, when the environment
+variable RFC_BPY_PYTHON names another Python (e.g. a venv with `bpy==4.2.*`, see
+`make test-compat`), with that one; a scratch Blender user
 folder (BLENDER_USER_RESOURCES) so the real preferences are never touched, and no shell.
 It must print one `RFC_RESULT {json}` line and exit 0; the parsed JSON is returned.
 """
@@ -15,12 +17,14 @@ import sys
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 RESULT_TAG = "RFC_RESULT "
+BPY_PYTHON = os.environ.get("RFC_BPY_PYTHON") or sys.executable
+"""The interpreter that runs the bpy scripts: RFC_BPY_PYTHON if set, else this one."""
 
 
 def run_script(script, *args, user_dir, timeout=120):
     """Run tests/blender/<script> with `args`; returns its RFC_RESULT dict, fails with its output."""
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(user_dir), PYTHONDONTWRITEBYTECODE="1")
-    proc = subprocess.run([sys.executable, str(HERE / script), *map(str, args)], cwd=str(user_dir),
+    proc = subprocess.run([BPY_PYTHON, str(HERE / script), *map(str, args)], cwd=str(user_dir),
                           env=env, capture_output=True, text=True, timeout=timeout)
     tail = f"\n--- stdout\n{proc.stdout[-4000:]}\n--- stderr\n{proc.stderr[-4000:]}"
     assert proc.returncode == 0, f"{script} exited with {proc.returncode}{tail}"
@@ -31,9 +35,14 @@ def run_script(script, *args, user_dir, timeout=120):
 
 def blender_scripts_dir():
     """The `scripts` folder of the bpy module (Blender's bundled Python scripts), without importing bpy."""
-    spec = importlib.util.find_spec("bpy")
-    assert spec is not None and spec.origin, "the bpy module is not installed"
-    found = sorted(pathlib.Path(spec.origin).parent.glob("*/scripts/addons_core/bl_pkg"))
+    if BPY_PYTHON != sys.executable:  # the bpy module of the other interpreter
+        code = "import importlib.util as u; s = u.find_spec('bpy'); print(s.origin if s else '')"
+        origin = subprocess.run([BPY_PYTHON, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    else:
+        spec = importlib.util.find_spec("bpy")
+        origin = spec.origin if spec is not None else ""
+    assert origin, f"the bpy module is not installed for {BPY_PYTHON}"
+    found = sorted(pathlib.Path(origin).parent.glob("*/scripts/addons_core/bl_pkg"))
     assert found, "no addons_core/bl_pkg inside the bpy module"
     return found[-1].parents[1]
 
@@ -46,5 +55,5 @@ def extension_cli(*args, timeout=120):
     scripts = blender_scripts_dir()
     cli = scripts / "addons_core" / "bl_pkg" / "cli" / "blender_ext.py"
     tags = scripts / "modules" / "_bpy_internal" / "extensions" / "tags.py"
-    cmd = [sys.executable, str(cli), args[0], "--valid-tags", str(tags), *map(str, args[1:])]
+    cmd = [BPY_PYTHON, str(cli), args[0], "--valid-tags", str(tags), *map(str, args[1:])]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=str(ROOT))
