@@ -1,0 +1,79 @@
+"""Dual-policy control at tiny scale: a kinematic CVAE, a control policy tracking its
+forecasts, and synthesis of new motion that varies with the seed."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from kinematic_fixtures import TINY_NETS, clip_paths
+
+
+def core(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "core", *map(str, args)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def dual_job(tmp_path_factory):
+    root = tmp_path_factory.mktemp("dual")
+    cfg = root / "tiny.json"
+    cfg.write_text(json.dumps({"cvae": TINY_NETS["cvae"], "steps_per_iteration": 4, "data": {"stride": 3}}))
+    kin = root / "cvae"
+    proc = core("train-kinematic", "--clips", *clip_paths(), "--model", "cvae", "--config", cfg, "--iterations", 2,
+                "--job-dir", kin)
+    assert proc.returncode == 0, proc.stderr
+    dual = root / "control"
+    proc = core("train-dual", "--kinematic", kin, "--job-dir", dual, "--iterations", 2, "--envs", 4, "--threads", 1)
+    assert proc.returncode == 0, proc.stderr
+    return dual
+
+
+def test_dual_env_tracks_forecasts_in_segments(dual_job):
+    from core.synthesis.job import build_dual, make_dual_env, resolve_dual
+    from core.jobs.files import read_json
+
+    job = resolve_dual(read_json(dual_job / "config.json"))
+    problem = build_dual(job)
+    env = make_dual_env(job, problem, num_envs=2, segments=2, num_threads=1, init_noise=0.0, residual_mode="implicit")
+    obs = env.reset(seed=3)
+    hold = np.zeros((2, env.act_dim))
+    hold[:, env.nh + 2] = 1.0  # one body weight upwards: the humanoid stays up for the whole segment
+    assert obs.shape == (2, env.obs_dim) and env.obs_dim == 1 + 4 + 2 * env.nh + 6 + 1 + env.nh + 4
+    # The first target is the forecast's next frame: u = q_hat + du with du = 0.
+    first_target = env._ref_targets().copy()
+    assert np.allclose(first_target, env.seg["qpos"][:, 1, 7:])
+    ever_done = np.zeros(2, dtype=bool)
+    for _ in range(env.future):
+        obs, rew, done, info = env.step(hold)
+        ever_done |= done
+        assert np.isfinite(obs).all() and np.isfinite(rew).all()
+    # Envs that never fell moved on to a new segment that starts where the humanoid is.
+    alive = ~ever_done
+    assert alive.any()
+    for i in np.flatnonzero(alive):
+        assert env.k[i] == 0 and env.seg_count[i] == 1
+        assert np.allclose(env.seg["qpos"][i, 0], env.datas[i].qpos)
+
+
+def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
+    outs = []
+    for seed in (1, 2):
+        out = tmp_path / f"syn{seed}.npz"
+        proc = core("synthesize", dual_job, "--seconds", 4, "--seed", seed, "--out", out, "--json")
+        assert proc.returncode == 0, proc.stderr
+        fig = json.loads(proc.stdout.strip().splitlines()[-1])
+        assert fig["frames"] == 121 and fig["realtime_factor"] > 1
+        with np.load(out) as z:
+            for key in ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "body_names", "fps"):
+                assert key in z.files, key
+            assert z["qpos"].shape[0] == 121 and np.isfinite(z["qpos"]).all()
+            outs.append(z["qpos"].copy())
+    assert not np.allclose(outs[0], outs[1])
+
+
+def test_synthesize_refuses_a_directory_without_policy(tmp_path):
+    proc = core("synthesize", tmp_path, "--seconds", 1, "--out", tmp_path / "x.npz")
+    assert proc.returncode != 0 and "policy.pt" in proc.stderr and not (tmp_path / "x.npz").exists()
