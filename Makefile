@@ -23,6 +23,33 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q tests
 
+# The bpy tests (tests/test_blender_*.py) on the oldest and newest LTS the add-on supports,
+# with the bpy module of Blender 4.2 and 4.5; `make test` covers 5.0 (bpy 5.0.1). Not part of
+# `make test` (two more venvs and two more runs of the bpy tests, about a minute each once the
+# venvs exist). The venvs live outside the repo (COMPAT_DIR/bpy42, COMPAT_DIR/bpy45) and are
+# made if missing, pinned; pytest runs from .venv, the bpy scripts with RFC_BPY_PYTHON set to
+# the venv's Python. bpy 4.2's wheel leaves numpy unpinned: numpy 1.26.4, as 4.5 and 5.0 pin.
+COMPAT_DIR ?= /tmp
+BPY_COMPAT := 42 45
+BPY_VERSION_42 := 4.2.23
+BPY_VERSION_45 := 4.5.15
+COMPAT_PINS := numpy==1.26.4 mujoco==3.3.7 torch==2.13.0 pytest==8.3.4
+
+.PHONY: test-compat
+
+$(COMPAT_DIR)/bpy%/.installed:
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "needs $(PYTHON)"; exit 1; }
+	test -x $(COMPAT_DIR)/bpy$*/bin/python || $(PYTHON) -m venv $(COMPAT_DIR)/bpy$*
+	$(COMPAT_DIR)/bpy$*/bin/python -m pip install --quiet --upgrade pip
+	$(COMPAT_DIR)/bpy$*/bin/python -m pip install --quiet bpy==$(BPY_VERSION_$*) $(COMPAT_PINS)
+	touch $@
+
+test-compat: $(STAMP) $(foreach v,$(BPY_COMPAT),$(COMPAT_DIR)/bpy$(v)/.installed)
+	status=0; for v in $(BPY_COMPAT); do \
+	  echo "== bpy tests with $$($(COMPAT_DIR)/bpy$$v/bin/python -m pip show bpy | grep ^Version)"; \
+	  RFC_BPY_PYTHON=$(COMPAT_DIR)/bpy$$v/bin/python $(PY) -m pytest -q tests/test_blender_*.py || status=1; \
+	done; exit $$status
+
 bench: $(STAMP)
 	for f in bench/bench_*.py; do $(PY) $$f || exit 1; done
 
