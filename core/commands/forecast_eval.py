@@ -8,7 +8,8 @@ def add_parser(subparsers):
                               description="Forecast 2 s from 1 s of held-out motion with each trained kinematic model "
                                           "(train-kinematic job directories) and the zero-velocity baseline; "
                                           "prints MAE and FAE in joint-angle space.")
-    p.add_argument("dirs", nargs="+", metavar="DIR", help="train-kinematic job directories")
+    p.add_argument("dirs", nargs="+", metavar="DIR",
+                   help="train-kinematic job directories, and train-dual ones (the dual policy, its ablations)")
     p.add_argument("--clips", nargs="+", help="evaluation clips (files/globs); clips any model trained on are "
                                               "dropped. Default: the first model's held-out clips")
     p.add_argument("--asf", help="ASF skeleton of .amc clips")
@@ -26,8 +27,25 @@ def run(args):
     from ..kinematic.evaluate import compare, format_table
     from ..kinematic.models import load_forecaster
 
+    from ..jobs.files import read_json
+    from ..synthesis.forecast import dual_label, physics_forecaster
+
     torch.set_num_threads(1)
-    models = [(d, load_forecaster(d)) for d in args.dirs]
+    dual_dirs = [d for d in args.dirs if "kinematic" in (read_json(os.path.join(d, "config.json"), {}) or {})]
+    kin_dirs = [d for d in args.dirs if d not in dual_dirs]
+    for d in dual_dirs:  # a dual job brings its own kinematic policy into the table
+        k = read_json(os.path.join(d, "config.json"))["kinematic"]
+        if all(os.path.abspath(k) != os.path.abspath(x) for x in kin_dirs):
+            kin_dirs.append(k)
+    if not kin_dirs:
+        raise CommandError("give at least one train-kinematic or train-dual job directory")
+    models = [(d, load_forecaster(d)) for d in kin_dirs]
+    physics = []
+    for d in dual_dirs:
+        forecast, job = physics_forecaster(d)
+        meta = read_json(os.path.join(d, "policy.json"), {}) or {}
+        physics.append((dual_label(job), forecast, {"job_dir": os.path.abspath(d),
+                                                   "budget": f"{meta.get('iteration', '?')} it, {meta.get('samples', '?')} samples"}))
     first = models[0][1].meta
     for d, fc in models[1:]:
         m = fc.meta
@@ -43,7 +61,7 @@ def run(args):
     if not paths:
         raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
     data = load_clips(paths, args.asf, models[0][1].meta["job"]["data"]["fps"], signature=first["signature"])
-    rows, info = compare(models, data, args.samples, args.stride, args.seed, dropped)
+    rows, info = compare(models, data, args.samples, args.stride, args.seed, dropped, physics)
     if args.json:
         print(json.dumps({"rows": rows, "info": info}, sort_keys=True))
     else:

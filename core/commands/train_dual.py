@@ -11,6 +11,8 @@ def add_parser(subparsers):
     p.add_argument("--kinematic", help="a trained kinematic policy's job dir (python -m core train-kinematic)")
     p.add_argument("--mode", choices=("off", "implicit", "explicit"))
     p.add_argument("--segments", type=int, help="forecasts per training episode (default 5)")
+    p.add_argument("--action-base", choices=("reference", "fixed"),
+                   help="reference: u = q_hat + du (the paper's additive action, default); fixed: the Table 2 ablation")
     p.add_argument("--minutes", type=float)
     p.add_argument("--iterations", type=int)
     p.add_argument("--samples", type=int)
@@ -41,7 +43,8 @@ def run(args):
     if args.kinematic:
         raw["kinematic"] = os.path.abspath(args.kinematic)
     env = dict(raw.get("env") or {})
-    for key, value in (("residual_mode", args.mode), ("num_envs", args.envs), ("num_threads", args.threads)):
+    for key, value in (("residual_mode", args.mode), ("num_envs", args.envs), ("num_threads", args.threads),
+                       ("action_base", args.action_base)):
         if value:
             env[key] = value
     raw["env"] = env

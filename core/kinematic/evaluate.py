@@ -96,9 +96,11 @@ def format_table(rows, info):
     return "\n".join(lines)
 
 
-def compare(models, data, samples=10, stride=10, seed=0, dropped=()):
+def compare(models, data, samples=10, stride=10, seed=0, dropped=(), physics=()):
     """Table 1 rows for trained models [(job_dir, Forecaster)] plus the zero-velocity baseline,
-    on all clips of `data` (held-out clips, checked by the caller) -> (rows, info)."""
+    on all clips of `data` (held-out clips, checked by the caller) -> (rows, info).
+    physics: [(name, forecast, extra)] physics-based methods (the dual policy and its Table 2
+    ablations), evaluated on the same windows."""
     first = models[0][1].meta
     paths = data.paths
     es = eval_set(data, list(range(len(paths))), models[0][1].past, models[0][1].future, stride)
@@ -111,6 +113,8 @@ def compare(models, data, samples=10, stride=10, seed=0, dropped=()):
                                     samples, seed, stochastic=fc.stochastic, job_dir=os.path.abspath(str(d)),
                                     budget=budget, iterations=m["iteration"], windows_seen=m["windows"],
                                     train_s=m["elapsed_s"], train_clips=len(m["train_clips"])))
+    for name, forecast, extra in physics:
+        rows.append(evaluate_method(name, forecast, es, samples, seed, physics_based=True, stochastic=True, **extra))
     rows.append(evaluate_method("Zero-velocity", functools.partial(zero_velocity, future=fc0.future), es, 1,
                                 seed, stochastic=False, budget="-"))
     jd = first["job"]["data"]
