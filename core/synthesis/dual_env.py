@@ -46,6 +46,7 @@ class DualEnv(ImitationEnv):
         self.scratch = mujoco.MjData(self.model)
         self.obs_dim += self.nh + 4
         self.forecast_seed = int(seed) * 1_000_003
+        self._pending = []
 
     # ---- episodes and segments -----------------------------------------------------------
     def _new_episode(self, i):
@@ -60,7 +61,7 @@ class DualEnv(ImitationEnv):
         self.history[i] = q[s - self.past + 1:s + 1]
         self.history[i, :, 2] += extra  # keep the past consistent with the (possibly lifted) state
         self.seg_count[i] = 0
-        self._forecast([i])
+        self._pending.append(i)  # forecast in one batch with the other new episodes (see _observe)
 
     def _forecast(self, envs):
         """New segments for `envs` from their (simulated) pasts, batched through the model."""
@@ -114,6 +115,9 @@ class DualEnv(ImitationEnv):
         return (self.k / self.future)[:, None]
 
     def _observe(self, s):
+        if self._pending:
+            envs, self._pending = self._pending, []
+            self._forecast(envs)
         base = super()._observe(s)
         n = np.arange(self.num_envs)
         target = self.seg["qpos"][n, np.minimum(self.k + 1, self.future)]
