@@ -20,9 +20,9 @@ JOB_PROP = "rfc_job"
 DEFAULT_N_PER_M = 200.0
 
 
-def load_result(job_dir):
-    """The arrays of job_dir/result.npz as a dict (no pickles)."""
-    path = os.path.join(job_dir, "result.npz")
+def load_result(job_dir, path=None):
+    """The arrays of job_dir/result.npz (or of the result file `path`) as a dict (no pickles)."""
+    path = path or os.path.join(job_dir, "result.npz")
     with np.load(path, allow_pickle=False) as z:
         out = {k: z[k] for k in z.files}
     out["body_names"] = [str(s) for s in out["body_names"]]
@@ -160,19 +160,24 @@ def add_mannequin(context, src, dest, job_dir):
 
 
 def bake_job(context, job_dir, obj=None, target="COPY", arrows=True, newtons_per_metre=DEFAULT_N_PER_M,
-             python=None, with_mannequin=True):
+             python=None, with_mannequin=True, result=None, name=None, meta=None):
     """Bake job_dir's result; returns (armature object, action, arrow collection or None).
 
     obj: the armature (default: the one named in the job's blender.json, else the active object).
     target: 'COPY' (a new object named after it) or 'SELF'.
+    result/name/meta: bake this result dict (e.g. a synthesis, see synthesis.py) instead of
+    job_dir/result.npz, naming the action and arrows after `name`, frames from `meta`
+    (frame_start, key_fps) instead of the job's blender.json.
     """
-    meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
+    if meta is None:
+        meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
     if obj is None:
         obj = bpy.data.objects.get(meta.get("armature", "")) or context.object
     if obj is None or obj.type != "ARMATURE":
         raise RuntimeError("select the armature to bake onto")
-    result = ensure_result(job_dir, python)
-    name = os.path.basename(os.path.normpath(job_dir))
+    if result is None:
+        result = ensure_result(job_dir, python)
+    name = name or os.path.basename(os.path.normpath(job_dir))
     frames = result_frames(result, meta, context.scene)
     dest = target_object(context, obj, target, name)
     try:

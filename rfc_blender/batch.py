@@ -1,4 +1,4 @@
-"""RFC without a window: import, train (blocking), bake, preview, save.
+"""RFC without a window: import, train (blocking), bake, motion synthesis and crowds, preview, save.
 
     blender -b [scene.blend] --python rfc_blender/batch.py -- COMMAND [ARGS] [+ COMMAND [ARGS] ...]
     python rfc_blender/batch.py COMMAND [ARGS] [+ COMMAND [ARGS] ...]        (the bpy module)
@@ -18,11 +18,31 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
                                          the simulated motion as a new action, force arrows; prints metrics
     preview [--job-dir DIR] [--out DIR] [--frames N] [--size WxH]
                                          filmstrip.png of the baked result (Workbench) and learning_curve.png
+    train-synth (--clips FILE_OR_GLOB... | --folder DIR | --actions A,B,...) [--asf ASF] [--armature NAME]
+          [--minutes M] [--mode implicit|explicit|off] [--job-dir DIR] [--resume] [--seed S] [--python PY]
+          [--threads N]
+                                         train a motion synthesizer (dual policy: kinematic CVAE, then
+                                         the RFC control policy tracking it) on clips of one skeleton,
+                                         waiting for both stages and printing a line per iteration
+    bake-synth [--job-dir DIR] [--seconds S] [--seed N] [--armature NAME] [--target copy|self]
+          [--no-arrows] [--newtons-per-metre N] [--python PY]
+                                         S seconds of new motion (seed N) as a new action on an armature
+                                         of the clips' skeleton (default: the last imported), with arrows
+    bake-crowd [--job-dir DIR] --count K [--seconds S] [--layout grid|scatter] [--spacing M]
+          [--area WxH] [--facing random|DEG] [--seed N] [--armature NAME] [--workers N] [--arrows]
+                                         K characters from one rig (linked duplicates of its meshes), each
+                                         its own seed and action, in the collection 'RFC Crowd <rig>';
+                                         synthesis in parallel worker processes (--workers, default
+                                         --threads); prints progress and the crowd's figures
     save OUT.blend                       save the file
     demo [--minutes M] [--out DIR] [--synthetic]
                                          the whole pipeline on the paper's ballet clip (CMU 05_06 from
                                          ../shared/mocap), or on a generated walk where that is absent:
                                          import, train, bake, preview, save DIR/demo.blend
+
+A crowd, headless:
+    blender -b -P rfc_blender/batch.py -- import walk_001.bvh + train-synth --folder bandai/ --minutes 60 \\
+        + bake-crowd --count 50 --seconds 60 --layout scatter --area 40x40 --spacing 2 + save crowd.blend
 
 Background mode has no timers or modal operators, so `train` waits for the worker itself.
 Exit status: 0 when every command worked; 1 with a message naming the problem otherwise;
@@ -42,6 +62,10 @@ ROOT = os.path.dirname(HERE)
 TINY = {"env": {"num_envs": 2, "num_threads": 1},
         "ppo": {"samples_per_iter": 128, "minibatch_size": 64, "epochs": 1, "policy_hidden": [32], "value_hidden": [32]}}
 """--tiny (hidden, for tests): a few hundred samples per iteration with tiny networks."""
+TINY_SYNTH = {"kinematic": {"cvae": {"enc_hidden": 32, "dec_hidden": 48, "mlp_hidden": 32, "z_dim": 8, "batch_size": 16},
+                            "steps_per_iteration": 4, "data": {"stride": 3}},
+              "control": {"env": {"num_envs": 2, "num_threads": 1}, "ppo": TINY["ppo"]}}
+"""train-synth --tiny (hidden, for tests): tiny CVAE and control networks and batches."""
 
 
 class BatchError(Exception):
@@ -112,6 +136,44 @@ def parser():
     s.add_argument("--out", default="", help="folder for the PNGs (default: the job folder)")
     s.add_argument("--frames", type=int, default=5)
     s.add_argument("--size", default="240x320")
+    s = sub.add_parser("train-synth", help="train a motion synthesizer on clips of one skeleton (blocking)")
+    s.add_argument("--clips", nargs="+", default=[], help="motion files or glob patterns (.bvh, .amc, .npz)")
+    s.add_argument("--folder", default="", help="a folder of .bvh files (or .amc files with one .asf)")
+    s.add_argument("--asf", default="", help="ASF skeleton of .amc clips")
+    s.add_argument("--actions", default="", help="comma-separated actions of --armature to export and learn from")
+    s.add_argument("--armature", default="", help="armature playing the actions (default: the last imported)")
+    s.add_argument("--minutes", type=float, default=10.0, help="budget of both stages together")
+    s.add_argument("--mode", choices=("implicit", "explicit", "off"), default="implicit")
+    s.add_argument("--job-dir", default="", help="the job folder (default: a new one in the jobs folder)")
+    s.add_argument("--resume", action="store_true", help="continue the job in --job-dir")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--python", default="")
+    s.add_argument("--threads", type=int, default=1)
+    s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
+    s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
+    s = sub.add_parser("bake-synth", help="bake new motion of a motion synthesizer onto an armature")
+    s.add_argument("--job-dir", default="", help="a train-synth job (or a core train-dual job folder)")
+    s.add_argument("--seconds", type=float, default=10.0)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--armature", default="", help="armature of the clips' skeleton (default: the last imported)")
+    s.add_argument("--target", choices=("copy", "self"), default="copy")
+    s.add_argument("--no-arrows", action="store_true")
+    s.add_argument("--newtons-per-metre", type=float, default=200.0)
+    s.add_argument("--python", default="")
+    s = sub.add_parser("bake-crowd", help="bake a crowd of synthesized characters from one rig")
+    s.add_argument("--job-dir", default="", help="a train-synth job (or a core train-dual job folder)")
+    s.add_argument("--count", type=int, required=True)
+    s.add_argument("--seconds", type=float, default=10.0)
+    s.add_argument("--layout", choices=("grid", "scatter"), default="grid")
+    s.add_argument("--spacing", type=float, default=2.0, help="metres between characters (minimum, for scatter)")
+    s.add_argument("--area", default="10x10", help="WxH metres of the scatter area")
+    s.add_argument("--facing", default="random", help="'random' or a direction in degrees about Z (0 = the rig's)")
+    s.add_argument("--seed", type=int, default=0, help="crowd seed: character k synthesizes with seed*1000+k")
+    s.add_argument("--armature", default="", help="the rig (default: the last imported)")
+    s.add_argument("--workers", type=int, default=0, help="synthesis processes at once (default --threads)")
+    s.add_argument("--threads", type=int, default=1)
+    s.add_argument("--arrows", action="store_true", help="residual-force arrows per character")
+    s.add_argument("--python", default="")
     s = sub.add_parser("save", help="save the .blend")
     s.add_argument("file")
     s = sub.add_parser("demo", help="import -> train -> bake -> preview -> save on a demo clip")
@@ -273,11 +335,120 @@ def run_command(session, args):
         strip = preview.filmstrip(context, job_dir, os.path.join(out, "filmstrip.png"), count=args.frames,
                                   size=(w, h), reference=reference)
         print(f"[rfc] wrote {strip}", flush=True)
+    elif args.command in ("train-synth", "bake-synth", "bake-crowd"):
+        _synth_command(session, args)
     elif args.command == "save":
         path = os.path.abspath(args.file)
         os.makedirs(os.path.dirname(path), exist_ok=True)
         bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False)
         print(f"[rfc] saved {path}", flush=True)
+
+
+def _armature(session, args, meta=None):
+    import bpy
+
+    if args.armature:
+        obj = bpy.data.objects.get(args.armature)
+        if obj is None or obj.type != "ARMATURE":
+            raise BatchError(f"no armature {args.armature!r}")
+        return obj
+    obj = session.armature or bpy.data.objects.get((meta or {}).get("armature", "")) or bpy.context.object
+    if obj is None or obj.type != "ARMATURE":
+        raise BatchError("no armature: import one of the clips' files first or give --armature")
+    return obj
+
+
+def _synth_command(session, args):
+    """train-synth, bake-synth and bake-crowd."""
+    import bpy
+
+    from rfc_blender import jobs, prefs, synth_jobs, synthesis, training
+
+    context = bpy.context
+    if args.command == "train-synth":
+        python = _python(args)
+        prefs.FALLBACK.threads = max(1, args.threads)
+        if args.resume:
+            info = jobs.open_job(_job_dir(session, args))
+            if not info.can_resume:
+                raise BatchError(f"{info.job_dir}: nothing to resume ({info.state})")
+            training.JOBS[info.job_dir] = info
+            training.resume(context, info, python=python)
+        else:
+            clips, asf, actions, obj = list(args.clips), args.asf, [], None
+            try:
+                if args.folder:
+                    found, found_asf = synthesis.folder_clips(args.folder)
+                    clips += found
+                    asf = asf or found_asf
+                if args.actions:
+                    obj = _armature(session, args)
+                    for name in (a.strip() for a in args.actions.split(",") if a.strip()):
+                        action = bpy.data.actions.get(name)
+                        if action is None:
+                            raise BatchError(f"no action {name!r}")
+                        actions.append(action)
+                if not clips and not actions:
+                    raise BatchError("give --clips, --folder or --actions to learn from")
+                info = synthesis.start_training(context, obj=obj, actions=actions, clips=clips, asf=asf,
+                                                minutes=args.minutes, iterations=args.iterations or None,
+                                                seed=args.seed, mode=args.mode,
+                                                overrides=TINY_SYNTH if args.tiny else None, python=python,
+                                                job_dir=args.job_dir or None)
+            except (ValueError, RuntimeError, OSError) as err:
+                raise BatchError(str(err)) from None
+        session.job = info
+        print(f"[rfc] training motion synthesizer {info.name} in {info.job_dir} (pid {info.pid})", flush=True)
+        try:
+            jobs.wait(info, on_progress=lambda i, r: print(synth_jobs.progress_line(i, r), flush=True))
+        except KeyboardInterrupt:
+            jobs.cancel(info)
+            jobs.wait(info)
+        print(f"[rfc] {info.name}: {info.summary_line()}", flush=True)
+        if info.state != jobs.DONE:
+            raise BatchError(f"training {info.state}: {info.message or 'see ' + os.path.join(info.job_dir, jobs.LOG)}")
+        return
+    job_dir = _job_dir(session, args)
+    meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
+    obj = _armature(session, args, meta)
+    python = _python(args)
+    if args.command == "bake-synth":
+        try:
+            dest, action, coll, fig = synthesis.bake_synthesis(
+                context, job_dir, obj, seconds=args.seconds, seed=args.seed, target=args.target.upper(),
+                arrows=not args.no_arrows, newtons_per_metre=args.newtons_per_metre, python=python)
+        except (RuntimeError, ValueError, OSError) as err:
+            raise BatchError(str(err)) from None
+        session.baked = dest
+        print(f"[rfc] synthesized {args.seconds:g} s (seed {args.seed}) in {fig.get('wall_s')} s "
+              f"({fig.get('realtime_factor')}x real time, {fig.get('falls')} falls) -> {fig['out']}", flush=True)
+        print(f"[rfc] baked onto '{dest.name}' as '{action.name}'{', arrows in ' + repr(coll.name) if coll else ''}",
+              flush=True)
+        return
+    try:
+        w, h = (float(v) for v in args.area.lower().split("x"))
+    except ValueError:
+        raise BatchError(f"--area {args.area!r}: expected WxH") from None
+    facing = args.facing if args.facing.lower() == "random" else args.facing
+    if facing != "random":
+        try:
+            float(facing)
+        except ValueError:
+            raise BatchError(f"--facing {args.facing!r}: 'random' or degrees") from None
+    prefs.FALLBACK.threads = max(1, args.threads)
+    try:
+        crowd = synthesis.CrowdBake(context, job_dir, obj, args.count, args.seconds, layout=args.layout,
+                                    spacing=args.spacing, area=(w, h), facing=facing, seed=args.seed,
+                                    workers=args.workers or args.threads, python=python, arrows=args.arrows)
+        print(f"[rfc] crowd of {args.count} x {args.seconds:g} s from '{obj.name}', {crowd.workers} synthesis "
+              f"worker(s)", flush=True)
+        crowd.run(on_progress=lambda c: print(f"[rfc] {c.status_text()}  {100 * c.fraction:3.0f}%", flush=True))
+    except (RuntimeError, ValueError, OSError) as err:
+        raise BatchError(str(err)) from None
+    summary = crowd.summary()
+    print(f"[rfc] crowd {summary}", flush=True)
+    if crowd.errors:
+        raise BatchError(f"{len(crowd.errors)} character(s) failed: {crowd.errors[0]}")
 
 
 def setup():

@@ -203,18 +203,23 @@ def _worker_env(threads):
     return env
 
 
-def launch(job_dir, python, resume=False, threads=1, extra_args=()):
+def launch(job_dir, python, resume=False, threads=1, extra_args=(), command=None):
     """Start the worker (or `--resume` it) and return its Popen at once.
 
     No shell; stdout+stderr appended to worker.log; its own session, so it outlives Blender.
+    command: the worker's arguments after the interpreter (default `-m core train ...`; the
+    motion synthesizer's two-stage driver passes its own, see synth_jobs).
     """
     job_dir = os.path.abspath(job_dir)
-    cmd = [python, "-m", "core", "train"]
-    if not resume:
-        cmd.append(os.path.join(job_dir, JOB_CONFIG))
-    cmd += ["--job-dir", job_dir, "--threads", str(max(1, int(threads)))]
-    if resume:
-        cmd.append("--resume")
+    if command is not None:
+        cmd = [python] + list(command)
+    else:
+        cmd = [python, "-m", "core", "train"]
+        if not resume:
+            cmd.append(os.path.join(job_dir, JOB_CONFIG))
+        cmd += ["--job-dir", job_dir, "--threads", str(max(1, int(threads)))]
+        if resume:
+            cmd.append("--resume")
     cmd += list(extra_args)
     log = open(os.path.join(job_dir, LOG), "a")
     log.write(f"$ {' '.join(cmd)}\n")
@@ -336,6 +341,10 @@ def read_log_tail(job_dir, size=4000):
 class JobInfo:
     """What the panel shows of one job; `refresh()` re-reads only what changed on disk."""
 
+    kind = "rfc"
+    evaluates = True
+    """Whether a finished job gets `core evaluate` run on it (the poller, Bake Physics)."""
+
     def __init__(self, job_dir):
         self.job_dir = os.path.abspath(job_dir)
         self.name = os.path.basename(self.job_dir)
@@ -421,27 +430,20 @@ class JobInfo:
                     self.state, self.message = STARTING, "resuming..."  # a resume that has not written status yet
         return before != (self.state, self.message, len(self.records))
 
+    def relaunch(self, python, threads=1):
+        """Start the worker again with --resume (Resume Training)."""
+        return launch(self.job_dir, python, resume=True, threads=threads)
+
     def _read_progress(self):
         path = os.path.join(self.job_dir, "progress.jsonl")
-        try:
-            st = os.stat(path)
-        except OSError:
+        key = file_key(path)
+        if key is None:
             self.records, self._progress_key = [], None
             return
-        key = (st.st_size, st.st_mtime_ns)
         if key == self._progress_key:
             return
         self._progress_key = key
-        out = []
-        with open(path) as f:
-            for line in f:
-                if not line.endswith("\n"):
-                    break
-                try:
-                    out.append(json.loads(line))
-                except ValueError:
-                    break
-        self.records = out
+        self.records = read_jsonl(path)
         self.curve_version += 1
 
     def curve_points(self):
@@ -470,6 +472,42 @@ class JobInfo:
         return ", ".join(bits)
 
 
+def file_key(path):
+    """(size, mtime) of a file, or None when it is missing: what tells a re-read is needed."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_size, st.st_mtime_ns
+
+
+def read_jsonl(path):
+    """The complete JSON lines of a progress file (a line still being written is left out)."""
+    out = []
+    try:
+        with open(path) as f:
+            for line in f:
+                if not line.endswith("\n"):
+                    break
+                try:
+                    out.append(json.loads(line))
+                except ValueError:
+                    break
+    except OSError:
+        pass
+    return out
+
+
+def open_job(job_dir):
+    """The JobInfo of a job folder: a motion-synthesizer job (synth_jobs.SynthJobInfo) or an RFC one."""
+    cfg = _read_json(os.path.join(job_dir, JOB_CONFIG)) or {}
+    if cfg.get("kind") == "synth":
+        from .synth_jobs import SynthJobInfo
+
+        return SynthJobInfo(job_dir)
+    return JobInfo(job_dir)
+
+
 def format_seconds(s):
     s = int(round(s or 0))
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
@@ -483,7 +521,7 @@ def scan(jobs_root):
     for name in os.listdir(jobs_root):
         path = os.path.join(jobs_root, name)
         if os.path.isdir(path) and any(os.path.exists(os.path.join(path, f)) for f in (JOB_CONFIG, "status.json")):
-            out.append(JobInfo(path))
+            out.append(open_job(path))
     out.sort(key=lambda j: os.path.getmtime(j.job_dir), reverse=True)
     return out
 

@@ -109,7 +109,7 @@ def poll():
 
 def _evaluate_soon(info):
     """A job that ended with a policy gets its result.npz computed in the background."""
-    if not info.has_policy or not jobs.result_is_stale(info.job_dir) or jobs.evaluating(info.job_dir):
+    if not info.evaluates or not info.has_policy or not jobs.result_is_stale(info.job_dir) or jobs.evaluating(info.job_dir):
         return
     python = info.meta.get("python")
     if python and os.path.exists(python):
@@ -232,7 +232,7 @@ def resume(context, info, python=None):
         python, how = prefs.interpreter(context)
         if python is None:
             raise RuntimeError(how)
-    jobs.launch(info.job_dir, python, resume=True, threads=prefs.get(context).threads)
+    info.relaunch(python, threads=prefs.get(context).threads)
     info.refresh()
     info._watch = True
     ensure_polling()

@@ -12,7 +12,7 @@ from ..engine import MocapFormatError
 def _job(job_dir):
     info = training.JOBS.get(os.path.abspath(job_dir)) if job_dir else None
     if info is None and job_dir and os.path.isdir(job_dir):
-        info = training.JOBS.setdefault(os.path.abspath(job_dir), jobs.JobInfo(job_dir))
+        info = training.JOBS.setdefault(os.path.abspath(job_dir), jobs.open_job(job_dir))
     return info
 
 

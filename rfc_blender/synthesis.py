@@ -1,0 +1,295 @@
+"""Train Motion Synthesizer, Bake Synthesis and Bake Crowd (the dual policy of Sec. 5) from Blender.
+
+Training is one job of two stages (synth_jobs, synth_worker) followed by the same poller,
+job list, curve, cancel and resume as Train RFC (training.JOBS). Baking runs
+`core synthesize` (synth_jobs) and bakes its result.npz with Bake Physics' code
+(bake.bake_job: pose keys and residual-force arrows).
+
+The synthesized bodies are the humanoid's, named after the joints of the clips' skeleton
+(the kinematic model's data set), so the armature baked onto must have that skeleton (e.g.
+imported from one of the files, or the rig the actions were exported from): keys go to
+bones by name.
+
+A crowd: `CrowdBake` synthesizes K characters (seeds seed*1000 + k) in parallel worker
+processes (at most the CPU-threads preference at once), and as each result arrives bakes
+it onto a copy of the rig in the collection "RFC Crowd <rig>": the armature object copied
+(sharing its armature data), its meshes as linked duplicates (sharing mesh data), the
+placement (grid or scatter, facing) as the object's transform (crowd_math).
+"""
+import glob
+import os
+import time
+
+import bpy
+import numpy as np
+
+from . import bake, crowd_math, export, jobs, mannequin, prefs, synth_jobs, training
+from .engine import mocap
+
+CROWD_TAG = "rfc_crowd"
+"""Custom property of a crowd collection and its characters: the job folder."""
+SEED_PROP = "rfc_seed"
+
+
+def folder_clips(folder):
+    """(motion files, asf) of a folder: its .bvh files, else its .amc files with the folder's one .asf."""
+    folder = os.path.abspath(bpy.path.abspath(folder))
+    if not os.path.isdir(folder):
+        raise ValueError(f"{folder}: no such folder")
+    bvh = sorted(glob.glob(os.path.join(folder, "*.bvh")) + glob.glob(os.path.join(folder, "*.BVH")))
+    if bvh:
+        return bvh, ""
+    amc = sorted(glob.glob(os.path.join(folder, "*.amc")))
+    asf = sorted(glob.glob(os.path.join(folder, "*.asf")))
+    if amc and len(asf) == 1:
+        return amc, asf[0]
+    if amc:
+        raise ValueError(f"{folder} holds .amc files but {len(asf)} .asf skeletons (it needs exactly one)")
+    raise ValueError(f"{folder} holds no .bvh or .amc files")
+
+
+def start_training(context, obj=None, actions=(), clips=(), asf="", minutes=10.0, iterations=None, seed=0,
+                   mode="implicit", overrides=None, python=None, job_dir=None, name=None):
+    """Export `actions` of armature `obj` (or take the motion files `clips`) into a new job and
+    start its two-stage worker; returns the SynthJobInfo at once. Raises RuntimeError / ValueError."""
+    if python is None:
+        python, how = prefs.interpreter(context)
+        if python is None:
+            raise RuntimeError(how)
+    actions = [a for a in actions if a is not None]
+    if not actions and not clips:
+        raise ValueError("give the actions (or a folder of motion files) to learn from")
+    if actions and (obj is None or obj.type != "ARMATURE"):
+        raise ValueError("exporting actions needs the armature that plays them")
+    if actions and len(actions) < 2:
+        raise ValueError("a motion synthesizer learns from several clips: give at least two actions")
+    exported = [(a.name, export.armature_to_clip(obj, action=a, scene=context.scene)) for a in actions]
+    if job_dir is None:
+        job_dir = jobs.new_job_dir(prefs.jobs_root(context), f"synth_{name or (obj.name if obj else 'clips')}")
+    else:
+        job_dir = os.path.abspath(job_dir)
+        if os.path.isdir(job_dir) and os.listdir(job_dir):
+            raise ValueError(f"{job_dir} already holds files: give a new folder (or resume that job)")
+        os.makedirs(job_dir, exist_ok=True)
+    try:
+        files = [os.path.abspath(c) for c in clips]
+        if exported:
+            os.makedirs(os.path.join(job_dir, "clips"))
+            for k, (action_name, clip) in enumerate(exported):
+                path = os.path.join(job_dir, "clips", f"{k:03d}_{jobs.slug(action_name)}.npz")
+                mocap.save_clip(clip, path)
+                files.append(path)
+        scene = context.scene
+        scene_fps = scene.render.fps / scene.render.fps_base
+        meta = {"kind": "synth", "armature": obj.name if obj is not None else "", "python": python,
+                "actions": [a.name for a in actions], "scene_fps": scene_fps, "blend": bpy.data.filepath}
+        config = synth_jobs.job_config(files, asf=asf, minutes=minutes, iterations=iterations, seed=seed, mode=mode,
+                                       overrides=overrides)
+        threads = prefs.get(context).threads
+        config["control"].setdefault("env", {}).setdefault("num_threads", threads)
+        jobs.write_job(job_dir, config, meta)
+        synth_jobs.launch(job_dir, python, threads=threads)
+    except Exception:
+        import shutil
+
+        shutil.rmtree(job_dir, ignore_errors=True)
+        raise
+    info = synth_jobs.SynthJobInfo(job_dir)
+    training.JOBS[info.job_dir] = info
+    training.ensure_polling()
+    return info
+
+
+def synth_meta(context):
+    """Frames of a synthesis: from the scene's start, one key per scene frame of the result's time."""
+    scene = context.scene
+    return {"frame_start": scene.frame_start, "key_fps": scene.render.fps / scene.render.fps_base}
+
+
+def check_skeleton(obj, result):
+    missing = [b for b in result["body_names"] if b not in obj.data.bones]
+    if missing:
+        raise ValueError(f"'{obj.name}' is not the skeleton the synthesizer learned (no bones {', '.join(missing[:4])}"
+                         f"{'...' if len(missing) > 4 else ''}): import one of its motion files and bake onto that")
+
+
+def bake_synthesis(context, job_dir, obj, seconds=10.0, seed=0, target="COPY", arrows=True,
+                   newtons_per_metre=bake.DEFAULT_N_PER_M, python=None):
+    """Synthesize `seconds` of new motion (seed) and bake it; returns (object, action, arrows, figures)."""
+    if obj is None or obj.type != "ARMATURE":
+        raise RuntimeError("select the armature to bake onto")
+    if python is None:
+        python, how = prefs.interpreter(context)
+        if python is None:
+            raise RuntimeError(how)
+    out, figures = synth_jobs.synthesize(python, job_dir, seconds, seed)
+    result = bake.load_result(job_dir, path=out)
+    check_skeleton(obj, result)
+    name = f"{os.path.basename(os.path.normpath(job_dir))}_seed{int(seed)}"
+    dest, action, coll = bake.bake_job(context, synth_jobs.control_dir(job_dir), obj=obj, target=target, arrows=arrows,
+                                       newtons_per_metre=newtons_per_metre, result=result, name=name,
+                                       meta=synth_meta(context), with_mannequin=True)
+    dest[SEED_PROP] = int(seed)
+    action[SEED_PROP] = int(seed)
+    figures["out"] = out
+    return dest, action, coll, figures
+
+
+# ---------------------------------------------------------------------------- crowds
+
+def rig_meshes(rig):
+    """The meshes that belong to a rig: its mesh children (mannequin shapes, skinned meshes)."""
+    return [c for c in rig.children if c.type == "MESH"]
+
+
+def duplicate_rig(rig, collection, name):
+    """A new character: the armature object copied (sharing its armature data, no animation) and
+    each of its meshes as a linked duplicate (sharing the mesh data), all in `collection`."""
+    arm = rig.copy()
+    arm.animation_data_clear()
+    arm.name = name
+    collection.objects.link(arm)
+    for child in rig_meshes(rig):
+        c = child.copy()  # an object copy shares its data: a linked duplicate
+        c.animation_data_clear()
+        c.parent = arm
+        c.parent_type, c.parent_bone = child.parent_type, child.parent_bone
+        c.matrix_parent_inverse = child.matrix_parent_inverse.copy()
+        c.matrix_basis = child.matrix_basis.copy()
+        for mod in c.modifiers:
+            if mod.type == "ARMATURE" and mod.object == rig:
+                mod.object = arm
+        if child.get(mannequin.TAG) == rig.name:
+            c[mannequin.TAG] = arm.name
+        c.name = child.name.replace(rig.name, name, 1) if rig.name in child.name else f"{name}_{child.name}"
+        collection.objects.link(c)
+    return arm
+
+
+def crowd_layout(count, layout="grid", spacing=2.0, area=(10.0, 10.0), facing="random", seed=0):
+    """(positions (K, 2), facings (K,) radians) of a crowd."""
+    if count < 1:
+        raise ValueError("a crowd needs at least one character")
+    if spacing <= 0:
+        raise ValueError("the spacing must be positive")
+    if layout == "grid":
+        pos = crowd_math.grid_positions(count, spacing)
+    elif layout == "scatter":
+        pos = crowd_math.scatter_positions(count, spacing, area, seed=seed)
+    else:
+        raise ValueError(f"unknown layout {layout!r} (grid or scatter)")
+    return pos, crowd_math.facings(count, facing, seed=seed)
+
+
+class CrowdBake:
+    """Synthesize and bake a crowd, one `step()` at a time (the modal operator's timer, or `run()`).
+
+    K characters from `rig`, seeds seed*1000 + k; synthesis in at most `workers` processes at
+    once; each finished result is baked at once in this (Blender's) process.
+    """
+
+    def __init__(self, context, job_dir, rig, count, seconds, layout="grid", spacing=2.0, area=(10.0, 10.0),
+                 facing="random", seed=0, workers=None, python=None, arrows=False,
+                 newtons_per_metre=bake.DEFAULT_N_PER_M):
+        if rig is None or rig.type != "ARMATURE":
+            raise RuntimeError("select the rig (an armature) to make the crowd of")
+        if seconds <= 0:
+            raise ValueError("the length must be positive")
+        if python is None:
+            python, how = prefs.interpreter(context)
+            if python is None:
+                raise RuntimeError(how)
+        self.context, self.rig, self.job_dir = context, rig, os.path.abspath(job_dir)
+        self.count, self.seconds, self.arrows, self.newtons_per_metre = int(count), float(seconds), arrows, newtons_per_metre
+        self.positions, self.facings = crowd_layout(self.count, layout, spacing, area, facing, seed)
+        cursor = context.scene.cursor.location
+        self.positions = self.positions + np.array([cursor.x, cursor.y])
+        self.seeds = [int(seed) * 1000 + k for k in range(self.count)]
+        self.workers = max(1, int(workers or prefs.get(context).threads))
+        self.pool = synth_jobs.SynthPool(python, self.job_dir, [(s, self.seconds) for s in self.seeds],
+                                         workers=self.workers, tag=f"crowd{int(seed)}")
+        self.collection = bpy.data.collections.new(f"RFC Crowd {rig.name}")
+        context.scene.collection.children.link(self.collection)
+        self.collection[CROWD_TAG] = self.job_dir
+        self.characters = [None] * self.count
+        self.errors = []
+        self.synth_wall_s = 0.0
+        self.bake_s = 0.0
+        self._clock = time.perf_counter
+        self.t0 = self._clock()
+
+    @property
+    def baked(self):
+        return sum(c is not None for c in self.characters)
+
+    @property
+    def fraction(self):
+        """Synthesis counts for 3/4 of the work, baking for 1/4 (what it costs at 60 s per character)."""
+        synth = len(self.pool.finished) + sum(
+            min(0.95, (self._clock() - t) / max(1.0, self.seconds / 20.0)) for _p, _t, _l, t in self.pool.running.values())
+        return min(1.0, (0.75 * synth + 0.25 * self.baked) / self.count)
+
+    def status_text(self):
+        return (f"RFC crowd: synthesized {len(self.pool.finished)}/{self.count} ({len(self.pool.running)} running), "
+                f"baked {self.baked}/{self.count}")
+
+    def step(self):
+        """Start/reap synthesis workers and bake what finished; True when the crowd is complete."""
+        for task in self.pool.poll():
+            self.synth_wall_s += task.get("wall_s", 0.0)
+            if task["error"]:
+                self.errors.append(f"seed {task['seed']}: {task['error']}")
+                continue
+            t = self._clock()
+            self.characters[task["index"]] = self._bake(task)
+            self.bake_s += self._clock() - t
+        return self.pool.complete
+
+    def _bake(self, task):
+        k = task["index"]
+        result = bake.load_result(self.job_dir, path=task["out"])
+        check_skeleton(self.rig, result)
+        (x, y), phi = self.positions[k], float(self.facings[k])
+        name = f"{self.rig.name}_crowd_{k:03d}"
+        arm = duplicate_rig(self.rig, self.collection, name)
+        scale = tuple(self.rig.matrix_world.to_scale())
+        arm.matrix_world = crowd_math.placement_matrix(x, y, phi, scale=scale).T.tolist()
+        placed = crowd_math.place_result(result, x, y, phi)
+        dest, action, coll = bake.bake_job(self.context, synth_jobs.control_dir(self.job_dir), obj=arm, target="SELF",
+                                           arrows=self.arrows, newtons_per_metre=self.newtons_per_metre, result=placed,
+                                           name=f"{name}_seed{task['seed']}", meta=synth_meta(self.context),
+                                           with_mannequin=False)
+        if coll is not None:
+            self.context.scene.collection.children.unlink(coll)
+            self.collection.children.link(coll)
+        for o in [arm] + list(arm.children):
+            o[CROWD_TAG] = self.job_dir
+        arm[SEED_PROP] = task["seed"]
+        action[SEED_PROP] = task["seed"]
+        return arm
+
+    def cancel(self):
+        self.pool.cancel()
+
+    def run(self, on_progress=None, poll_s=0.1):
+        """Block until complete (background mode, batch); on_progress(self) after each change."""
+        last = None
+        while True:
+            done = self.step()
+            now = (len(self.pool.finished), self.baked)
+            if on_progress and now != last:
+                on_progress(self)
+                last = now
+            if done:
+                return self
+            time.sleep(poll_s)
+
+    def summary(self):
+        """The crowd's figures: characters, seconds, wall time, per-character synthesis speed."""
+        wall = self._clock() - self.t0
+        per = [t["figures"].get("realtime_factor") for t in self.pool.finished if t.get("figures")]
+        return {"characters": self.baked, "seconds": self.seconds, "wall_s": round(wall, 2),
+                "synthesis_s": round(self.synth_wall_s, 2), "bake_s": round(self.bake_s, 2), "workers": self.workers,
+                "mean_realtime_factor": round(float(np.mean(per)), 1) if per else None,
+                "crowd_realtime_factor": round(self.baked * self.seconds / wall, 1) if wall > 0 else None,
+                "errors": self.errors, "collection": self.collection.name}
