@@ -1,0 +1,46 @@
+"""Synthesis speed and stability of a dual-policy job: simulated seconds per wall second on
+one core, falls over a long run, and how much the motion varies with the seed.
+
+    .venv/bin/python bench/bench_synthesis.py --job-dir DUAL_JOB [--seconds 600] [--seeds 0 1]
+"""
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from core.synthesis.synthesize import synthesize  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--job-dir", required=True, help="a train-dual job directory")
+    ap.add_argument("--seconds", type=float, default=600.0)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    args = ap.parse_args()
+    import torch
+
+    torch.set_num_threads(1)
+    runs = []
+    print(f"job {args.job_dir}; {args.seconds:g} s per seed; 1 env, 1 thread; load average {os.getloadavg()[0]:.2f}")
+    for seed in args.seeds:
+        t0 = time.perf_counter()
+        run = synthesize(args.job_dir, args.seconds, seed)
+        total = time.perf_counter() - t0
+        runs.append(run)
+        travel = float(np.linalg.norm(np.diff(run["qpos"][:, :2], axis=0), axis=1).sum())
+        print(f"seed {seed}: {run['qpos'].shape[0]} frames, falls {run['falls']}, "
+              f"{run['realtime_factor']:.1f}x real time on one core (stepping {run['wall_s']:.1f} s, "
+              f"with setup {total:.1f} s), travelled {travel:.1f} m, "
+              f"mean residual force {np.linalg.norm(run['residual_force'], axis=2).sum(axis=1).mean():.0f} N")
+    if len(runs) > 1:
+        a, b = runs[0]["qpos"][:, 7:], runs[1]["qpos"][:, 7:]
+        print(f"seed variation: mean |joint angle difference| between seeds {args.seeds[0]} and {args.seeds[1]}: "
+              f"{np.abs(a - b).mean():.3f} rad")
+
+
+if __name__ == "__main__":
+    main()
