@@ -52,16 +52,21 @@ class DualEnv(ImitationEnv):
     def _new_episode(self, i):
         c = self.train[self.rng.integers(len(self.train))]
         q = self.clips.qpos[c]
-        s = int(self.rng.integers(self.past - 1, q.shape[0] - 1))
+        s = int(self.rng.integers(self.past, q.shape[0]))
+        self.start_from_past(i, q[s - self.past:s])
+        self._pending.append(i)  # forecast in one batch with the other new episodes (see _observe)
+
+    def start_from_past(self, i, past_qpos, noise=True):
+        """Env i at the last frame of `past_qpos` (p, nq, unlifted data coordinates), with
+        that past as its history; the velocity is the last frames' finite difference."""
         qvel = np.zeros(self.model.nv)
-        mujoco.mj_differentiatePos(self.model, qvel, 1.0 / self.clips.fps, q[s - 1], q[s])
-        start = q[s].copy()
+        mujoco.mj_differentiatePos(self.model, qvel, 1.0 / self.clips.fps, past_qpos[-2], past_qpos[-1])
+        start = past_qpos[-1].copy()
         start[2] += self.lift
-        extra = self._place(i, start, qvel)
-        self.history[i] = q[s - self.past + 1:s + 1]
+        extra = self._place(i, start, qvel, noise)
+        self.history[i] = past_qpos
         self.history[i, :, 2] += extra  # keep the past consistent with the (possibly lifted) state
         self.seg_count[i] = 0
-        self._pending.append(i)  # forecast in one batch with the other new episodes (see _observe)
 
     def _forecast(self, envs):
         """New segments for `envs` from their (simulated) pasts, batched through the model."""

@@ -4,7 +4,6 @@ the control policy tracks the forecast in MuJoCo for 2 s; the *simulated* joint 
 the forecast. A humanoid that falls keeps its last pose for the rest of the window."""
 import os
 
-import mujoco
 import numpy as np
 
 BATCH = 32
@@ -30,7 +29,7 @@ def physics_forecaster(job_dir, batch=BATCH):
     policy = load_policy(job_dir)
     env = make_dual_env(job, problem, num_envs=batch, segments=1, num_threads=job.env.num_threads, init_noise=0.0)
     env.auto_reset = False
-    fps, f, nh = problem.clips.fps, env.future, env.nh
+    f, nh = env.future, env.nh
 
     def forecast(past_feats, past_qpos, n_samples=1, seed=0):
         past_qpos = np.asarray(past_qpos, float)
@@ -43,15 +42,7 @@ def physics_forecaster(job_dir, batch=BATCH):
                 idx = np.arange(lo, min(lo + batch, w_total))
                 rows = np.resize(idx, batch)  # pad the last chunk with repeats
                 for b, w in enumerate(rows):
-                    q = past_qpos[w]
-                    qvel = np.zeros(env.model.nv)
-                    mujoco.mj_differentiatePos(env.model, qvel, 1.0 / fps, q[-2], q[-1])
-                    start = q[-1].copy()
-                    start[2] += env.lift
-                    extra = env._place(b, start, qvel, noise=False)
-                    env.history[b] = q
-                    env.history[b, :, 2] += extra
-                    env.seg_count[b] = 0
+                    env.start_from_past(b, past_qpos[w], noise=False)
                 env._forecast(list(range(batch)))
                 obs = env._observe(env._gather())
                 alive = np.ones(batch, dtype=bool)
