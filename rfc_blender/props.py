@@ -1,6 +1,7 @@
 """Scene settings of the RFC sidebar (`scene.rfc`): what to train and how to bake."""
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+                       PointerProperty, StringProperty)
 
 MODES = (
     ("implicit", "RFC-Implicit", "A 6-D residual wrench on the root (the paper's default for long motions)"),
@@ -20,6 +21,24 @@ TARGETS = (
     ("COPY", "New Armature", "Bake onto a new object named after the armature (the original keeps its action)"),
     ("SELF", "This Armature", "Give the armature itself a new action"),
 )
+
+
+SYNTH_SOURCES = (
+    ("ACTIONS", "Actions", "Export the listed actions of the armature (one skeleton) as the training clips"),
+    ("FOLDER", "Folder of Files", "Every .bvh in a folder (or its .amc files with the folder's one .asf)"),
+)
+LAYOUTS = (
+    ("grid", "Grid", "Rows and columns Spacing apart, centred on the 3D cursor"),
+    ("scatter", "Scatter", "Random places in an area around the 3D cursor, at least Spacing apart"),
+)
+FACINGS = (
+    ("random", "Random", "Each character starts facing a random direction"),
+    ("FIXED", "Direction", "Every character starts facing the same direction"),
+)
+
+
+class RFCActionItem(bpy.types.PropertyGroup):
+    action: PointerProperty(name="Action", type=bpy.types.Action)
 
 
 def _is_armature(_self, obj):
@@ -55,11 +74,35 @@ class RFCSettings(bpy.types.PropertyGroup):
                               description="Add one keyed arrow per residual force")
     newtons_per_metre: FloatProperty(name="Newtons per Metre", default=200.0, min=1.0,
                                      description="Arrow length: this many newtons make a 1 m arrow")
+    # Motion synthesis (dual policy)
+    synth_source: EnumProperty(name="Learn From", items=SYNTH_SOURCES, default="ACTIONS")
+    synth_actions: CollectionProperty(type=RFCActionItem, name="Actions")
+    synth_folder: StringProperty(name="Folder", subtype="DIR_PATH", default="",
+                                 description="Folder of motion files of one skeleton")
+    synth_minutes: FloatProperty(name="Budget (min)", default=60.0, min=0.1, soft_max=1440.0,
+                                 description="Minutes of training, both stages together (a fifth for the kinematic "
+                                             "policy)")
+    synth_seconds: FloatProperty(name="Length (s)", default=20.0, min=0.1, soft_max=600.0,
+                                 description="Seconds of new motion to synthesize and bake")
+    synth_seed: IntProperty(name="Seed", default=0, min=0, description="Different seeds give different motion")
+    crowd_count: IntProperty(name="Characters", default=10, min=1, soft_max=200)
+    crowd_layout: EnumProperty(name="Layout", items=LAYOUTS, default="grid")
+    crowd_spacing: FloatProperty(name="Spacing (m)", default=2.0, min=0.1, description="Distance between characters "
+                                 "(the minimum, for Scatter)")
+    crowd_area: FloatVectorProperty(name="Area (m)", size=2, default=(20.0, 20.0), min=0.1,
+                                    description="Width and depth of the scatter area")
+    crowd_facing: EnumProperty(name="Facing", items=FACINGS, default="random")
+    crowd_facing_deg: FloatProperty(name="Direction (deg)", default=0.0,
+                                    description="Start direction about Z (0 = the rig's own facing)")
+    crowd_arrows: BoolProperty(name="Force Arrows", default=False,
+                               description="Residual-force arrows for every character")
+    crowd_progress: StringProperty(name="Crowd Progress", default="", options={"SKIP_SAVE"})
     show_forces: BoolProperty(name="Show Forces", default=True, update=_show_forces,
                               description="Show or hide the residual-force arrows")
 
 
 def register():
+    bpy.utils.register_class(RFCActionItem)
     bpy.utils.register_class(RFCSettings)
     bpy.types.Scene.rfc = PointerProperty(type=RFCSettings)
 
@@ -67,3 +110,4 @@ def register():
 def unregister():
     del bpy.types.Scene.rfc
     bpy.utils.unregister_class(RFCSettings)
+    bpy.utils.unregister_class(RFCActionItem)

@@ -74,6 +74,61 @@ class VIEW3D_PT_rfc_train(bpy.types.Panel):
         layout.operator(RFC_OT_train.bl_idname, icon="PLAY")
 
 
+class VIEW3D_PT_rfc_synth(bpy.types.Panel):
+    """Train a motion synthesizer (the dual policy) on several clips; bake new motion and crowds in Jobs."""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "RFC"
+    bl_label = "Motion Synthesizer"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        s = context.scene.rfc
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(s, "synth_source")
+        if s.synth_source == "FOLDER":
+            layout.prop(s, "synth_folder")
+        else:
+            col = layout.column(align=True)
+            for k, item in enumerate(s.synth_actions):
+                row = col.row(align=True)
+                row.prop(item, "action", text="")
+                row.operator("rfc.synth_remove_action", text="", icon="X").index = k
+            row = col.row(align=True)
+            row.operator("rfc.synth_add_action", icon="ADD")
+            row.operator("rfc.synth_add_action", text="All", icon="ACTION").every = True
+        layout.prop(s, "mode")
+        layout.prop(s, "synth_minutes")
+        layout.operator("rfc.train_synth", icon="PLAY")
+
+
+def _draw_synth_bake(box, s, info):
+    """Bake Synthesis and Bake Crowd of a trained synthesizer job."""
+    col = box.column()
+    col.use_property_split = True
+    col.prop(s, "synth_seconds")
+    col.prop(s, "synth_seed")
+    col.prop(s, "bake_target")
+    col.prop(s, "bake_arrows")
+    col.operator("rfc.bake_synth", icon="REC").job_dir = info.job_dir
+    col.separator()
+    col.prop(s, "crowd_count")
+    col.prop(s, "crowd_layout")
+    col.prop(s, "crowd_spacing")
+    if s.crowd_layout == "scatter":
+        col.prop(s, "crowd_area")
+    col.prop(s, "crowd_facing")
+    if s.crowd_facing != "random":
+        col.prop(s, "crowd_facing_deg")
+    col.prop(s, "crowd_arrows")
+    col.operator("rfc.bake_crowd", icon="COMMUNITY").job_dir = info.job_dir
+    if s.crowd_progress:
+        col.label(text=s.crowd_progress, icon="TIME")
+
+
 class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
     """Training jobs: progress, ETA, learning curve, cancel/resume, bake."""
 
@@ -118,7 +173,10 @@ class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
             if icon:
                 box.template_icon(icon_value=icon, scale=8.0)
             box.operator("rfc.show_curve", icon="IMAGE_DATA").job_dir = info.job_dir
-            if info.has_policy:
+            if info.kind == "synth":
+                if info.has_policy:
+                    _draw_synth_bake(box, s, info)
+            elif info.has_policy:
                 col = box.column()
                 col.use_property_split = True
                 col.prop(s, "bake_target")
@@ -128,7 +186,7 @@ class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
         layout.prop(s, "show_forces", icon="FORCE_FORCE")
 
 
-CLASSES = (VIEW3D_PT_rfc_import, VIEW3D_PT_rfc_train, VIEW3D_PT_rfc_jobs)
+CLASSES = (VIEW3D_PT_rfc_import, VIEW3D_PT_rfc_train, VIEW3D_PT_rfc_synth, VIEW3D_PT_rfc_jobs)
 
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)
