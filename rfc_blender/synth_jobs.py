@@ -81,11 +81,16 @@ class SynthJobInfo(jobs.JobInfo):
     def share(self):
         return float(self.config.get("kinematic_share", KINEMATIC_SHARE))
 
+    def refresh(self):
+        status = jobs._read_json(os.path.join(self.job_dir, "status.json")) or {}
+        self._stage = status.get("stage")
+        return super().refresh()
+
     @property
     def stage(self):
-        status = jobs._read_json(os.path.join(self.job_dir, "status.json")) or {}
-        if status.get("stage") in (KINEMATIC, CONTROL):
-            return status["stage"]
+        """The stage that runs (or ran last): 'kinematic' or 'control' (from the driver's status)."""
+        if getattr(self, "_stage", None) in (KINEMATIC, CONTROL):
+            return self._stage
         return CONTROL if self.stage_records[CONTROL] else KINEMATIC
 
     def stage_label(self):
