@@ -121,6 +121,8 @@ def main(argv=None):
             cmd = stage_command(job_dir, stage, paths[stage], max(1, args.threads))
             print(f"$ {' '.join(cmd)}", flush=True)
             state["child"] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+            if state["stop"]:  # cancelled while the stage was being started
+                state["child"].send_signal(signal.SIGTERM)
             code = state["child"].wait()
             state["child"] = None
             child_status = read_json(os.path.join(stage_dir, "status.json")) or {}

@@ -224,9 +224,11 @@ class CrowdBake:
 
     @property
     def fraction(self):
-        """Synthesis counts for 3/4 of the work, baking for 1/4 (what it costs at 60 s per character)."""
+        """Synthesis counts for 3/4 of the work, baking for 1/4; a running synthesis by its expected
+        time (about 2 s to start and 6x real time on one core)."""
+        expected = 2.0 + self.seconds / 6.0
         synth = len(self.pool.finished) + sum(
-            min(0.95, (self._clock() - t) / max(1.0, self.seconds / 20.0)) for _p, _t, _l, t in self.pool.running.values())
+            min(0.95, (self._clock() - t) / expected) for _p, _t, _l, t in self.pool.running.values())
         return min(1.0, (0.75 * synth + 0.25 * self.baked) / self.count)
 
     def status_text(self):
