@@ -10,8 +10,9 @@ A Train Motion Synthesizer job is one folder in the jobs folder, shown as one jo
     worker.log      the driver's and both stages' output
     synth/          result .npz of each synthesis (seed, seconds), baked by Bake Synthesis/Crowd
 
-Synthesis runs `python -m core synthesize DIR --seconds S --seed N --out F --json` (one
-process each; `SynthPool` keeps at most `workers` of them running at once).
+Bake Synthesis runs `python -m core synthesize DIR --seconds S --seed N --out F --json`; a
+crowd's `SynthPool` runs at most `workers` processes of rfc_blender/synth_many.py (the same
+synthesis, several seeds per process).
 """
 import json
 import os
@@ -238,59 +239,103 @@ def synthesize(python, job_dir, seconds, seed, out=None, timeout=3600):
 class SynthPool:
     """Synthesis of many (seed, seconds) tasks by at most `workers` processes at once.
 
-    `poll()` starts what fits, reaps what ended and returns the tasks that finished since the
-    last call (dicts: index, seed, seconds, out, figures, error); nothing blocks.
+    The tasks are dealt round-robin to min(workers, tasks) processes of
+    `python -m rfc_blender.synth_many` (several seeds per process: the interpreter, torch and
+    mujoco start once), which report each finished seed by a line in their log.
+    `poll()` starts the workers, reads their logs and returns the tasks that finished since
+    the last call (dicts: index, seed, seconds, out, figures, error, wall_s); nothing blocks.
     """
+
+    TAG, ERROR_TAG = "RFC_SYNTH ", "RFC_SYNTH_ERROR "
 
     def __init__(self, python, job_dir, tasks, workers=1, tag=""):
         check_trained(job_dir)
-        self.python, self.job_dir, self.workers = python, os.path.abspath(job_dir), max(1, int(workers))
+        self.python, self.job_dir, self.tag = python, os.path.abspath(job_dir), tag or "synth"
         self.tasks = [dict(index=i, seed=int(seed), seconds=float(sec), out=result_path(job_dir, seed, sec, tag),
                            figures=None, error=None) for i, (seed, sec) in enumerate(tasks)]
-        self.pending = list(self.tasks)
-        self.running = {}  # index -> (Popen, task, log file, start time)
+        n = max(1, min(int(workers), len(self.tasks)))
+        self.workers = [{"tasks": self.tasks[w::n], "proc": None, "log": None, "offset": 0, "done": 0, "since": None}
+                        for w in range(n)] if self.tasks else []
         self.finished = []
-        self.t0 = time.perf_counter()
+        self.started = False
 
-    def _start(self, task):
-        log = open(task["out"] + ".log", "w+")
-        cmd = synthesize_command(self.python, self.job_dir, task["seconds"], task["seed"], task["out"])
-        proc = subprocess.Popen(cmd, cwd=jobs.ENGINE_ROOT, env=jobs._worker_env(1), stdout=log,
-                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        self.running[task["index"]] = (proc, task, log, time.perf_counter())
+    def _start(self, w, worker):
+        folder = os.path.dirname(worker["tasks"][0]["out"])
+        worker["log"] = os.path.join(folder, f"{self.tag}_worker{w}.log")
+        seconds = worker["tasks"][0]["seconds"]
+        cmd = [self.python, "-m", "rfc_blender.synth_many", control_dir(self.job_dir), "--seconds", repr(seconds),
+               "--seeds", *[str(t["seed"]) for t in worker["tasks"]], "--outs", *[t["out"] for t in worker["tasks"]]]
+        with open(worker["log"], "w") as log:
+            log.write(f"$ {' '.join(cmd)}\n")
+            log.flush()
+            worker["offset"] = log.tell()
+            worker["proc"] = subprocess.Popen(cmd, cwd=jobs.ENGINE_ROOT, env=jobs._worker_env(1), stdout=log,
+                                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        worker["since"] = time.perf_counter()
+
+    def _read(self, worker):
+        """New complete lines of a worker's log."""
+        try:
+            with open(worker["log"], "rb") as f:
+                f.seek(worker["offset"])
+                data = f.read()
+        except OSError:
+            return []
+        end = data.rfind(b"\n") + 1
+        worker["offset"] += end
+        return data[:end].decode("utf-8", "replace").splitlines()
+
+    def _report(self, worker, line, done):
+        for tag, key in ((self.TAG, "figures"), (self.ERROR_TAG, "error")):
+            if line.startswith(tag):
+                info = json.loads(line[len(tag):])
+                task = worker["tasks"][worker["done"]]
+                worker["done"] += 1
+                now = time.perf_counter()
+                task["wall_s"], worker["since"] = now - worker["since"], now
+                task[key] = info if key == "figures" else info.get("error", "failed")
+                self.finished.append(task)
+                done.append(task)
 
     def poll(self):
+        if not self.started:
+            self.started = True
+            for w, worker in enumerate(self.workers):
+                self._start(w, worker)
         done = []
-        for index, (proc, task, log, t_start) in list(self.running.items()):
-            if proc.poll() is None:
+        for worker in self.workers:
+            proc = worker["proc"]
+            if proc is None or worker["done"] == len(worker["tasks"]):
                 continue
-            del self.running[index]
-            log.seek(0)
-            text = log.read()
-            log.close()
-            task["wall_s"] = time.perf_counter() - t_start
-            if proc.returncode == 0 and os.path.exists(task["out"]):
-                task["figures"] = _figures(text)
-            else:
-                task["error"] = jobs._last_error(text)
-            self.finished.append(task)
-            done.append(task)
-        while self.pending and len(self.running) < self.workers:
-            self._start(self.pending.pop(0))
+            ended = proc.poll() is not None
+            for line in self._read(worker):
+                self._report(worker, line, done)
+            if ended and worker["done"] < len(worker["tasks"]):
+                why = jobs._last_error(open(worker["log"], errors="replace").read()) if os.path.exists(
+                    worker["log"]) else "no output"
+                for task in worker["tasks"][worker["done"]:]:
+                    task["error"], task["wall_s"] = f"the synthesis worker stopped: {why}", 0.0
+                    self.finished.append(task)
+                    done.append(task)
+                worker["done"] = len(worker["tasks"])
         return done
 
     @property
+    def running(self):
+        """(start time of the task in flight) of each worker still busy."""
+        return [w["since"] for w in self.workers if w["proc"] is not None and w["done"] < len(w["tasks"])]
+
+    @property
     def complete(self):
-        return not self.pending and not self.running
+        return len(self.finished) == len(self.tasks)
 
     def cancel(self):
-        for proc, _task, log, _t in self.running.values():
-            if proc.poll() is None:
+        for worker in self.workers:
+            proc = worker["proc"]
+            if proc is not None and proc.poll() is None:
                 proc.kill()
-            proc.wait()
-            log.close()
-        self.running.clear()
-        self.pending.clear()
+                proc.wait()
+            worker["done"] = len(worker["tasks"])
 
     def wait(self, on_done=None, poll_s=0.1):
         """Block until every task ended; on_done(task) for each as it finishes. Returns the tasks."""

@@ -11,8 +11,8 @@ imported from one of the files, or the rig the actions were exported from): keys
 bones by name.
 
 A crowd: `CrowdBake` synthesizes K characters (seeds seed*1000 + k) in parallel worker
-processes (at most the CPU-threads preference at once), and as each result arrives bakes
-it onto a copy of the rig in the collection "RFC Crowd <rig>": the armature object copied
+processes (at most the CPU-threads preference at once, several seeds each: synth_many), and
+as each result arrives bakes it onto a copy of the rig in the collection "RFC Crowd <rig>": the armature object copied
 (sharing its armature data), its meshes as linked duplicates (sharing mesh data), the
 placement (grid or scatter, facing) as the object's transform (crowd_math).
 """
@@ -205,7 +205,7 @@ class CrowdBake:
         cursor = context.scene.cursor.location
         self.positions = self.positions + np.array([cursor.x, cursor.y])
         self.seeds = [int(seed) * 1000 + k for k in range(self.count)]
-        self.workers = max(1, int(workers or prefs.get(context).threads))
+        self.workers = max(1, min(self.count, int(workers or prefs.get(context).threads)))
         self.pool = synth_jobs.SynthPool(python, self.job_dir, [(s, self.seconds) for s in self.seeds],
                                          workers=self.workers, tag=f"crowd{int(seed)}")
         self.collection = bpy.data.collections.new(f"RFC Crowd {rig.name}")
@@ -228,7 +228,7 @@ class CrowdBake:
         time (about 2 s to start and 6x real time on one core)."""
         expected = 2.0 + self.seconds / 6.0
         synth = len(self.pool.finished) + sum(
-            min(0.95, (self._clock() - t) / expected) for _p, _t, _l, t in self.pool.running.values())
+            min(0.95, (self._clock() - t) / expected) for t in self.pool.running)
         return min(1.0, (0.75 * synth + 0.25 * self.baked) / self.count)
 
     def status_text(self):
