@@ -10,6 +10,12 @@ with its mannequin. Prints the wall time of the whole crowd, its synthesis and b
 the per-character synthesis speed (simulated s per wall s, one process each, mean over the
 characters) and the crowd's throughput (simulated character-seconds per wall second with
 `--workers` processes in parallel).
+
+On this machine (2 CPUs shared with other work, tiny synthesizer, 22-bone Bandai rig with an
+18-mesh mannequin, 2 workers), 2026-12-13:
+    50 x 60 s: 296 s wall (5.9x real time per character in the simulation loop; bake 24 s,
+               0.49 s per character, 13.9 M keys); 392 s with one process per character
+    10 x 20 s: 19 s wall
 """
 import argparse
 import json

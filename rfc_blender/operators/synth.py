@@ -26,14 +26,15 @@ class RFC_OT_synth_add_action(bpy.types.Operator):
     bl_label = "Add Action"
 
     every: BoolProperty(name="All Actions", default=False, options={"SKIP_SAVE"},
-                        description="Add every action of the file not listed yet")
+                        description="Add every action of the file not listed yet (not baked results or arrows)")
 
     def execute(self, context):
         s = context.scene.rfc
         listed = {item.action for item in s.synth_actions if item.action is not None}
         if self.every:
             for action in bpy.data.actions:
-                if action not in listed and not action.name.startswith("RFC_Force"):
+                baked = "rfc_job" in action or action.name.startswith("RFC_Force")  # results, force arrows
+                if action not in listed and not baked:
                     s.synth_actions.add().action = action
         else:
             obj = s.armature or context.object
