@@ -96,7 +96,7 @@ class RFCSettings(bpy.types.PropertyGroup):
                                     description="Start direction about Z (0 = the rig's own facing)")
     crowd_arrows: BoolProperty(name="Force Arrows", default=False,
                                description="Residual-force arrows for every character")
-    crowd_progress: StringProperty(name="Crowd Progress", default="", options={"SKIP_SAVE"})
+    synth_progress: StringProperty(name="Synthesis Progress", default="", options={"SKIP_SAVE"})
     show_forces: BoolProperty(name="Show Forces", default=True, update=_show_forces,
                               description="Show or hide the residual-force arrows")
 

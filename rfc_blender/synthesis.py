@@ -123,6 +123,16 @@ def bake_synthesis(context, job_dir, obj, seconds=10.0, seed=0, target="COPY", a
         if python is None:
             raise RuntimeError(how)
     out, figures = synth_jobs.synthesize(python, job_dir, seconds, seed)
+    dest, action, coll = bake_synthesized(context, job_dir, obj, out, seed, target, arrows, newtons_per_metre)
+    figures["out"] = out
+    return dest, action, coll, figures
+
+
+def bake_synthesized(context, job_dir, obj, out, seed, target="COPY", arrows=True,
+                     newtons_per_metre=bake.DEFAULT_N_PER_M):
+    """Bake the synthesis result file `out` (of seed) onto obj; returns (object, action, arrows)."""
+    if obj is None or obj.type != "ARMATURE":
+        raise RuntimeError("select the armature to bake onto")
     result = bake.load_result(job_dir, path=out)
     check_skeleton(obj, result)
     name = f"{os.path.basename(os.path.normpath(job_dir))}_seed{int(seed)}"
@@ -131,8 +141,53 @@ def bake_synthesis(context, job_dir, obj, seconds=10.0, seed=0, target="COPY", a
                                        meta=synth_meta(context), with_mannequin=True)
     dest[SEED_PROP] = int(seed)
     action[SEED_PROP] = int(seed)
-    figures["out"] = out
-    return dest, action, coll, figures
+    return dest, action, coll
+
+
+class SynthBake:
+    """Bake Synthesis one `step()` at a time (the modal operator's timer; `run()` blocks): the
+    synthesis in a worker process, then the bake, so Blender stays responsive meanwhile."""
+
+    def __init__(self, context, job_dir, obj, seconds=10.0, seed=0, target="COPY", arrows=True,
+                 newtons_per_metre=bake.DEFAULT_N_PER_M, python=None):
+        if obj is None or obj.type != "ARMATURE":
+            raise RuntimeError("select the armature to bake onto")
+        if python is None:
+            python, how = prefs.interpreter(context)
+            if python is None:
+                raise RuntimeError(how)
+        self.context, self.job_dir, self.obj, self.seconds, self.seed = context, job_dir, obj, float(seconds), int(seed)
+        self.target, self.arrows, self.newtons_per_metre = target, arrows, newtons_per_metre
+        self.pool = synth_jobs.SynthPool(python, job_dir, [(self.seed, self.seconds)], workers=1)
+        self.result = None  # (object, action, arrows) once baked
+        self.errors = []
+        self.t0 = time.perf_counter()
+
+    @property
+    def fraction(self):
+        if self.pool.complete:
+            return 1.0
+        return min(0.95, (time.perf_counter() - self.t0) / (2.0 + self.seconds / 6.0))
+
+    def status_text(self):
+        return f"RFC: synthesizing {self.seconds:g} s (seed {self.seed})..."
+
+    def step(self):
+        for task in self.pool.poll():
+            if task["error"]:
+                raise RuntimeError(f"synthesis failed: {task['error']}")
+            self.figures = task["figures"]
+            self.result = bake_synthesized(self.context, self.job_dir, self.obj, task["out"], self.seed, self.target,
+                                           self.arrows, self.newtons_per_metre)
+        return self.pool.complete
+
+    def cancel(self):
+        self.pool.cancel()
+
+    def run(self, poll_s=0.1):
+        while not self.step():
+            time.sleep(poll_s)
+        return self
 
 
 # ---------------------------------------------------------------------------- crowds

@@ -91,7 +91,83 @@ class RFC_OT_train_synth(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class RFC_OT_bake_synth(_JobOperator, bpy.types.Operator):
+class _WorkModal:
+    """Run a synthesis.SynthBake / CrowdBake: blocking in execute() (background mode, scripts),
+    step by step on a timer in invoke() (the UI stays responsive; progress in the status bar
+    and the panel; Esc stops it)."""
+
+    _work = None
+    _timer = None
+
+    def make(self, context):
+        raise NotImplementedError
+
+    def done(self, context, work):
+        raise NotImplementedError
+
+    def execute(self, context):
+        try:
+            work = self.make(context).run()
+        except (RuntimeError, ValueError, OSError, KeyError) as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return self.done(context, work)
+
+    def invoke(self, context, _event):
+        if context.window is None:
+            return self.execute(context)
+        try:
+            self._work = self.make(context)
+        except (RuntimeError, ValueError, OSError, KeyError) as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.25, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0, 100)
+        self.report({"INFO"}, f"{self._work.status_text()} Esc stops")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        work = self._work
+        if event.type == "ESC" and event.value == "PRESS":
+            work.cancel()
+            self._end(context)
+            self.report({"WARNING"}, f"Stopped: {work.status_text()}")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            finished = work.step()
+        except (RuntimeError, ValueError, OSError, KeyError) as err:
+            work.cancel()
+            self._end(context)
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        context.window_manager.progress_update(int(100 * work.fraction))
+        context.scene.rfc.synth_progress = f"{work.status_text()} ({100 * work.fraction:.0f}%)"
+        if context.workspace:
+            context.workspace.status_text_set(context.scene.rfc.synth_progress)
+        for area in context.screen.areas if context.screen else []:
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+        if not finished:
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        return self.done(context, work)
+
+    def _end(self, context):
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        wm.progress_end()
+        context.scene.rfc.synth_progress = ""
+        if context.workspace:
+            context.workspace.status_text_set(None)
+
+
+class RFC_OT_bake_synth(_WorkModal, _JobOperator, bpy.types.Operator):
     """Synthesize new motion (Length, Seed) with the trained synthesizer and bake it onto the armature, with
     residual-force arrows"""
 
@@ -99,29 +175,28 @@ class RFC_OT_bake_synth(_JobOperator, bpy.types.Operator):
     bl_label = "Bake Synthesis"
     bl_options = {"REGISTER", "UNDO"}
 
-    def execute(self, context):
+    def make(self, context):
         s = context.scene.rfc
         info = self.info(context)
         if info is None:
-            self.report({"ERROR"}, "no job selected")
-            return {"CANCELLED"}
-        try:
-            dest, action, coll, fig = synthesis.bake_synthesis(
-                context, info.job_dir, _rig(context, info), seconds=s.synth_seconds, seed=s.synth_seed,
-                target=s.bake_target, arrows=s.bake_arrows, newtons_per_metre=s.newtons_per_metre)
-        except (RuntimeError, ValueError, OSError, KeyError) as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
+            raise RuntimeError("no job selected")
+        return synthesis.SynthBake(context, info.job_dir, _rig(context, info), seconds=s.synth_seconds,
+                                   seed=s.synth_seed, target=s.bake_target, arrows=s.bake_arrows,
+                                   newtons_per_metre=s.newtons_per_metre)
+
+    def done(self, context, work):
+        s = context.scene.rfc
+        dest, action, coll = work.result
         if coll is not None:
             from .. import bake
 
             bake.show_forces(s.show_forces)
-        self.report({"INFO"}, f"Baked {s.synth_seconds:g} s (seed {s.synth_seed}) onto {dest.name} ({action.name}), "
-                              f"synthesized at {fig.get('realtime_factor')}x real time")
+        self.report({"INFO"}, f"Baked {work.seconds:g} s (seed {work.seed}) onto {dest.name} ({action.name}), "
+                              f"synthesized at {work.figures.get('realtime_factor')}x real time")
         return {"FINISHED"}
 
 
-class RFC_OT_bake_crowd(_JobOperator, bpy.types.Operator):
+class RFC_OT_bake_crowd(_WorkModal, _JobOperator, bpy.types.Operator):
     """Bake a crowd: Characters copies of the rig (linked duplicates of its meshes), each with its own seed and
     action, placed by Layout; synthesis runs in parallel worker processes. Esc stops it"""
 
@@ -129,10 +204,7 @@ class RFC_OT_bake_crowd(_JobOperator, bpy.types.Operator):
     bl_label = "Bake Crowd"
     bl_options = {"REGISTER", "UNDO"}
 
-    _crowd = None
-    _timer = None
-
-    def _make(self, context):
+    def make(self, context):
         s = context.scene.rfc
         info = self.info(context)
         if info is None:
@@ -143,68 +215,7 @@ class RFC_OT_bake_crowd(_JobOperator, bpy.types.Operator):
                                    facing=facing, seed=s.synth_seed, arrows=s.crowd_arrows,
                                    newtons_per_metre=s.newtons_per_metre)
 
-    def execute(self, context):  # background mode and scripts: blocking
-        try:
-            crowd = self._make(context).run()
-        except (RuntimeError, ValueError, OSError, KeyError) as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        return self._report(context, crowd)
-
-    def invoke(self, context, _event):
-        if context.window is None:
-            return self.execute(context)
-        try:
-            self._crowd = self._make(context)
-        except (RuntimeError, ValueError, OSError, KeyError) as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.25, window=context.window)
-        wm.modal_handler_add(self)
-        wm.progress_begin(0, 100)
-        self.report({"INFO"}, f"Baking a crowd of {self._crowd.count}: Esc stops")
-        return {"RUNNING_MODAL"}
-
-    def modal(self, context, event):
-        crowd = self._crowd
-        if event.type == "ESC" and event.value == "PRESS":
-            crowd.cancel()
-            self._end(context)
-            self.report({"WARNING"}, f"Crowd stopped: {crowd.baked} of {crowd.count} characters baked")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        try:
-            done = crowd.step()
-        except (RuntimeError, ValueError, OSError, KeyError) as err:
-            crowd.cancel()
-            self._end(context)
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
-        context.window_manager.progress_update(int(100 * crowd.fraction))
-        context.scene.rfc.crowd_progress = f"{crowd.status_text()} ({100 * crowd.fraction:.0f}%)"
-        if context.workspace:
-            context.workspace.status_text_set(context.scene.rfc.crowd_progress)
-        for area in context.screen.areas if context.screen else []:
-            if area.type == "VIEW_3D":
-                area.tag_redraw()
-        if not done:
-            return {"RUNNING_MODAL"}
-        self._end(context)
-        return self._report(context, crowd)
-
-    def _end(self, context):
-        wm = context.window_manager
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        wm.progress_end()
-        context.scene.rfc.crowd_progress = ""
-        if context.workspace:
-            context.workspace.status_text_set(None)
-
-    def _report(self, context, crowd):
+    def done(self, context, crowd):
         fig = crowd.summary()
         if crowd.errors:
             self.report({"WARNING"}, f"{len(crowd.errors)} character(s) failed: {crowd.errors[0]}")

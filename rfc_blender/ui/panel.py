@@ -125,8 +125,8 @@ def _draw_synth_bake(box, s, info):
         col.prop(s, "crowd_facing_deg")
     col.prop(s, "crowd_arrows")
     col.operator("rfc.bake_crowd", icon="COMMUNITY").job_dir = info.job_dir
-    if s.crowd_progress:
-        col.label(text=s.crowd_progress, icon="TIME")
+    if s.synth_progress:
+        col.label(text=s.synth_progress, icon="TIME")
 
 
 class VIEW3D_PT_rfc_jobs(bpy.types.Panel):

@@ -85,7 +85,7 @@ def main(workdir, *clips):
     panel.VIEW3D_PT_rfc_synth.draw(SimpleNamespace(layout=StubLayout(calls)), bpy.context)
     out["drawn"] = sorted({name for name, _ in calls})
     s.synth_seconds, s.synth_seed = 2.0, 3
-    out["bake_synth"] = sorted(bpy.ops.rfc.bake_synth(job_dir=info.job_dir))
+    out["bake_synth"] = sorted(bpy.ops.rfc.bake_synth("INVOKE_DEFAULT", job_dir=info.job_dir))  # no window: runs at once
     baked = [o for o in bpy.data.objects if synthesis.SEED_PROP in o]
     out["synth_frames"] = len(anim_compat.object_fcurves(baked[0])[0].keyframe_points)
     s.crowd_count, s.crowd_layout, s.crowd_facing, s.crowd_facing_deg = 2, "grid", "FIXED", 90.0
