@@ -45,18 +45,20 @@ class Job:
 
     def to_dict(self):
         """The resolved config as plain JSON (every setting spelled out)."""
-        return {"clip": self.clip, "asf": self.asf, "up_axis": self.up_axis, "units": self.units, "fps": self.fps,
-                "humanoid": to_dict(self.humanoid), "env": to_dict(self.env), "reward_preset": self.reward_preset,
-                "reward": to_dict(self.reward), "ppo_preset": self.ppo_preset, "ppo": to_dict(self.ppo),
-                "budget": to_dict(self.budget), "seed": self.seed}
+        return to_dict(self)
 
     def identity(self):
-        """What may not change across a resume (everything but the budget and thread counts)."""
-        d = self.to_dict()
-        d.pop("budget")
-        d["env"].pop("num_threads", None)
-        d.pop("ppo")
-        return d
+        return resume_identity(self)
+
+
+def resume_identity(job):
+    """What may not change across a resume of a job: everything but the budget, the PPO
+    settings (checked by the trainer itself) and the thread count."""
+    d = to_dict(job)
+    d.pop("budget")
+    d.pop("ppo")
+    d["env"].pop("num_threads", None)
+    return d
 
 
 def resolve(raw, base_dir=None):

@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from ..config_util import ConfigError, from_dict, to_dict
+from ..training import resume_identity
 from ..envs.config import EnvConfig, reward_config
 from ..jobs import Budget
 from ..ppo.config import ppo_config
@@ -32,16 +33,10 @@ class DualJob:
     seed: int
 
     def to_dict(self):
-        return {"kinematic": self.kinematic, "segments": self.segments, "env": to_dict(self.env),
-                "reward_preset": self.reward_preset, "reward": to_dict(self.reward), "ppo_preset": self.ppo_preset,
-                "ppo": to_dict(self.ppo), "budget": to_dict(self.budget), "seed": self.seed}
+        return to_dict(self)
 
     def identity(self):
-        d = self.to_dict()
-        d.pop("budget")
-        d.pop("ppo")
-        d["env"].pop("num_threads", None)
-        return d
+        return resume_identity(self)
 
 
 def resolve_dual(raw):
