@@ -265,11 +265,7 @@ def run_command(session, args):
         python = _python(args)
         prefs.FALLBACK.threads = max(1, args.threads)
         if args.resume:
-            info = jobs.JobInfo(_job_dir(session, args))
-            if not info.can_resume:
-                raise BatchError(f"{info.job_dir}: nothing to resume ({info.state})")
-            training.JOBS[info.job_dir] = info
-            training.resume(context, info, python=python)
+            info = _resume(session, args, context, python)
         else:
             obj = bpy.data.objects.get(args.armature) if args.armature else session.armature or context.object
             if obj is None or obj.type != "ARMATURE":
@@ -358,6 +354,18 @@ def _armature(session, args, meta=None):
     return obj
 
 
+def _resume(session, args, context, python):
+    """Resume the job of --job-dir (an RFC or a motion-synthesizer job)."""
+    from rfc_blender import jobs, training
+
+    info = jobs.open_job(_job_dir(session, args))
+    if not info.can_resume:
+        raise BatchError(f"{info.job_dir}: nothing to resume ({info.state})")
+    training.JOBS[info.job_dir] = info
+    training.resume(context, info, python=python)
+    return info
+
+
 def _synth_command(session, args):
     """train-synth, bake-synth and bake-crowd."""
     import bpy
@@ -369,11 +377,7 @@ def _synth_command(session, args):
         python = _python(args)
         prefs.FALLBACK.threads = max(1, args.threads)
         if args.resume:
-            info = jobs.open_job(_job_dir(session, args))
-            if not info.can_resume:
-                raise BatchError(f"{info.job_dir}: nothing to resume ({info.state})")
-            training.JOBS[info.job_dir] = info
-            training.resume(context, info, python=python)
+            info = _resume(session, args, context, python)
         else:
             clips, asf, actions, obj = list(args.clips), args.asf, [], None
             try:
