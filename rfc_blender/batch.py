@@ -291,15 +291,7 @@ def run_command(session, args):
                 raise BatchError(str(err)) from None
             session.armature = obj
         session.job = info
-        print(f"[rfc] training {info.name} in {info.job_dir} (pid {info.pid})", flush=True)
-        try:
-            jobs.wait(info, on_progress=lambda i, r: print(jobs.progress_line(i, r), flush=True))
-        except KeyboardInterrupt:
-            jobs.cancel(info)
-            jobs.wait(info)
-        print(f"[rfc] {info.name}: {info.summary_line()}", flush=True)
-        if info.state != jobs.DONE:
-            raise BatchError(f"training {info.state}: {info.message or 'see ' + os.path.join(info.job_dir, jobs.LOG)}")
+        _wait_for(info, "", jobs.progress_line)
     elif args.command == "bake":
         job_dir = _job_dir(session, args)
         python = _python(args) if jobs.result_is_stale(job_dir) else None
@@ -354,6 +346,22 @@ def _armature(session, args, meta=None):
     return obj
 
 
+def _wait_for(info, what, progress_line):
+    """Block until a training job ends, printing its progress; Ctrl-C cancels it. Raises
+    BatchError unless it is done."""
+    from rfc_blender import jobs
+
+    print(f"[rfc] training {what}{info.name} in {info.job_dir} (pid {info.pid})", flush=True)
+    try:
+        jobs.wait(info, on_progress=lambda i, r: print(progress_line(i, r), flush=True))
+    except KeyboardInterrupt:
+        jobs.cancel(info)
+        jobs.wait(info)
+    print(f"[rfc] {info.name}: {info.summary_line()}", flush=True)
+    if info.state != jobs.DONE:
+        raise BatchError(f"training {info.state}: {info.message or 'see ' + os.path.join(info.job_dir, jobs.LOG)}")
+
+
 def _resume(session, args, context, python):
     """Resume the job of --job-dir (an RFC or a motion-synthesizer job)."""
     from rfc_blender import jobs, training
@@ -402,15 +410,7 @@ def _synth_command(session, args):
             except (ValueError, RuntimeError, OSError) as err:
                 raise BatchError(str(err)) from None
         session.job = info
-        print(f"[rfc] training motion synthesizer {info.name} in {info.job_dir} (pid {info.pid})", flush=True)
-        try:
-            jobs.wait(info, on_progress=lambda i, r: print(synth_jobs.progress_line(i, r), flush=True))
-        except KeyboardInterrupt:
-            jobs.cancel(info)
-            jobs.wait(info)
-        print(f"[rfc] {info.name}: {info.summary_line()}", flush=True)
-        if info.state != jobs.DONE:
-            raise BatchError(f"training {info.state}: {info.message or 'see ' + os.path.join(info.job_dir, jobs.LOG)}")
+        _wait_for(info, "motion synthesizer ", synth_jobs.progress_line)
         return
     job_dir = _job_dir(session, args)
     meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
