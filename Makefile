@@ -6,11 +6,13 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test venv bench extension clean
 
-$(STAMP): requirements.txt
+# requirements-ray.txt is the optional Ray extra (the `ray` sampling backend and Ray crowds):
+# the tests install it to cover that backend; nothing else needs it.
+$(STAMP): requirements.txt requirements-ray.txt
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "needs $(PYTHON) (Blender 4.2-5.0 and bpy 5.0.1 use Python 3.11)"; exit 1; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet -r requirements.txt -r requirements-ray.txt
 	touch $(STAMP)
 
 venv: $(STAMP)

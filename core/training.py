@@ -6,9 +6,11 @@ The JSON config of a job (every key optional except `clip`; unknown keys are err
      "humanoid": {HumanoidConfig fields}, "env": {EnvConfig fields},
      "reward_preset": "ballet", "reward": {RewardConfig overrides},
      "ppo_preset": "fast", "ppo": {PPOConfig overrides},
-     "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0}
+     "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0,
+     "sampler": {"backend": "local" | "ray", "workers": 1, "address": null}}   (core.sampling)
 """
 import dataclasses
+import functools
 import json
 import os
 
@@ -17,9 +19,11 @@ from .envs.config import EnvConfig, reward_config
 from .humanoid import HumanoidConfig
 from .jobs import Budget
 from .ppo.config import ppo_config
+from .sampling import EnvShards, SamplerConfig
+from .sampling.config import RESUME_FREE
 
 TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward_preset", "reward",
-            "ppo_preset", "ppo", "budget", "seed"}
+            "ppo_preset", "ppo", "budget", "seed", "sampler"}
 DEFAULT_BUDGET = {"minutes": 10.0}
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
@@ -42,6 +46,7 @@ class Job:
     ppo: object
     budget: Budget
     seed: int
+    sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
 
     def to_dict(self):
         """The resolved config as plain JSON (every setting spelled out)."""
@@ -53,11 +58,14 @@ class Job:
 
 def resume_identity(job):
     """What may not change across a resume of a job: everything but the budget, the PPO
-    settings (checked by the trainer itself) and the thread count."""
+    settings (checked by the trainer itself), the thread count and where the sampling runs
+    (backend, cluster address: a job may move between a workstation and a cluster)."""
     d = to_dict(job)
     d.pop("budget")
     d.pop("ppo")
     d["env"].pop("num_threads", None)
+    for key in RESUME_FREE:
+        d.get("sampler", {}).pop(key, None)
     return d
 
 
@@ -92,7 +100,8 @@ def resolve(raw, base_dir=None):
                reward_preset=raw.get("reward_preset", "ballet"),
                reward=reward_config(raw.get("reward_preset", "ballet"), **reward),
                ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
-               budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed)
+               budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed,
+               sampler=from_dict(SamplerConfig, raw.get("sampler") or {}, "sampler"))
 
 
 def read_config_file(path):
@@ -120,6 +129,12 @@ def build_problem(job):
                           f"(needs at least {MIN_FRAMES / job.env.policy_fps:.2f} s)")
     ref = make_reference(clip, hum, job.env.policy_fps)
     return clip, hum, ref
+
+
+def env_shards(job, humanoid, reference):
+    """The job's training envs as an EnvShards recipe (what the sampler splits into workers)."""
+    return EnvShards(functools.partial(make_env, job, humanoid, reference), num_envs=job.env.num_envs,
+                     seed=job.seed, threaded=True, num_threads=job.env.num_threads)
 
 
 def make_env(job, humanoid, reference, num_envs=None, seed=None, **env_overrides):

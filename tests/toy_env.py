@@ -81,3 +81,26 @@ class PointMassEnv:
 TOY_PPO = dict(samples_per_iter=512, minibatch_size=128, epochs=4, policy_hidden=(32, 32),
                value_hidden=(32, 32), log_std=-1.0, policy_lr=1e-3, value_lr=3e-3,
                max_grad_norm=1.0, num_threads=1)
+
+
+class LosesWorkerOnce(PointMassEnv):
+    """A PointMassEnv whose process dies (os._exit, as a killed node would) at its
+    `die_at_step`-th step, once: whichever worker removes the marker file dies, so the
+    others and the replacement live."""
+
+    def __init__(self, marker, die_at_step=5, **kwargs):
+        super().__init__(**kwargs)
+        self.marker, self.die_at_step, self.steps = marker, die_at_step, 0
+
+    def step(self, actions):
+        import os
+
+        self.steps += 1
+        if self.steps == self.die_at_step:
+            try:
+                os.remove(self.marker)
+            except FileNotFoundError:
+                pass
+            else:
+                os._exit(1)
+        return super().step(actions)

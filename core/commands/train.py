@@ -3,6 +3,8 @@ import json
 import os
 import sys
 
+from ..sampling.cli_flags import add_sampling_flags, apply_sampling_flags
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser("train", help="train an RFC imitation policy in a job directory",
@@ -21,6 +23,7 @@ def add_parser(subparsers):
     p.add_argument("--envs", type=int, help="environments stepped together")
     p.add_argument("--threads", type=int, help="threads stepping the simulation")
     p.add_argument("--seed", type=int)
+    add_sampling_flags(p)
     p.add_argument("--job-dir", required=True, help="where the config, progress, checkpoints and policy go")
     p.add_argument("--resume", action="store_true", help="continue the job in --job-dir from its last checkpoint")
     p.add_argument("--print-config", action="store_true", help="print the fully resolved config and exit")
@@ -69,6 +72,7 @@ def raw_config(args):
     budget = {k: v for k, v in (("samples", args.samples), ("minutes", args.minutes), ("iterations", args.iterations)) if v}
     if budget:
         raw["budget"] = budget
+    apply_sampling_flags(raw, args)
     if args.preset:
         raw["ppo_preset"] = args.preset
     if args.reward:
@@ -81,7 +85,7 @@ def raw_config(args):
 
 def run(args):
     from ..jobs import run_training
-    from ..training import build_problem, make_env, resolve
+    from ..training import build_problem, env_shards, resolve
 
     job = resolve(raw_config(args))
     if args.print_config:
@@ -97,8 +101,8 @@ def run(args):
                   f"len {rec.get('episode_len') or 0:6.1f}  {rec.get('steps_per_s') or 0:7.0f} steps/s  "
                   f"eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
 
-    result = run_training(lambda: make_env(job, hum, ref), job.ppo, job.budget, args.job_dir, resume=args.resume,
-                          job_config=job.identity(), on_iteration=on_iteration)
+    result = run_training(env_shards(job, hum, ref), job.ppo, job.budget, args.job_dir, resume=args.resume,
+                          job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0

@@ -2,6 +2,8 @@
 import json
 import os
 
+from ..sampling.cli_flags import add_sampling_flags, apply_sampling_flags
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser("train-dual", help="train the control policy of dual-policy control (Alg. 1)",
@@ -19,6 +21,7 @@ def add_parser(subparsers):
     p.add_argument("--envs", type=int)
     p.add_argument("--threads", type=int)
     p.add_argument("--seed", type=int)
+    add_sampling_flags(p)
     p.add_argument("--job-dir", required=True)
     p.add_argument("--resume", action="store_true")
     p.add_argument("--quiet", action="store_true")
@@ -28,7 +31,7 @@ def run(args):
     from ..cli import CommandError
     from ..jobs import run_training
     from ..jobs.files import read_json, write_json
-    from ..synthesis.job import build_dual, make_dual_env, resolve_dual
+    from ..synthesis.job import build_dual, dual_env_shards, resolve_dual
 
     saved = os.path.join(args.job_dir, "config.json")
     if args.config:
@@ -48,6 +51,7 @@ def run(args):
         if value:
             env[key] = value
     raw["env"] = env
+    apply_sampling_flags(raw, args)
     if args.segments:
         raw["segments"] = args.segments
     budget = {k: v for k, v in (("minutes", args.minutes), ("iterations", args.iterations), ("samples", args.samples)) if v}
@@ -66,8 +70,8 @@ def run(args):
             print(f"iter {rec['iteration']:4d}  samples {rec['samples']:8d}  return {rec.get('imitation_return') or 0:.3f}  "
                   f"len {rec.get('episode_len') or 0:6.1f}  eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
 
-    result = run_training(lambda: make_dual_env(job, problem), job.ppo, job.budget, args.job_dir, resume=args.resume,
-                          job_config=job.identity(), on_iteration=on_iteration)
+    result = run_training(dual_env_shards(job, problem), job.ppo, job.budget, args.job_dir, resume=args.resume,
+                          job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0

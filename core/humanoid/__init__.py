@@ -55,6 +55,19 @@ class Humanoid:
     def to_xml(self):
         return self.spec.to_xml()
 
+    # Pickling (Ray ships the training environments' recipe to its workers): an MjSpec does
+    # not pickle, so it travels as its MJCF text and is parsed again; the compiled model
+    # (which pickles) travels as it is, so the copy simulates exactly like the original.
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["spec"] = self.spec.to_xml()
+        return state
+
+    def __setstate__(self, state):
+        state = dict(state)
+        state["spec"] = mujoco.MjSpec.from_string(state["spec"])
+        self.__dict__.update(state)
+
     def summary(self):
         m = self.model
         return {

@@ -32,8 +32,8 @@ import traceback
 
 from ..config_util import ConfigError, config_hash, to_dict
 from ..ppo.config import HASH_EXCLUDE, PPOConfig
-from ..ppo.rollout import Collector
 from ..ppo.trainer import PPO
+from ..sampling import make_sampler
 from . import status as st
 from .budget import Budget
 from .checkpoint import has_checkpoint, load_checkpoint, save_checkpoint, save_policy
@@ -83,10 +83,11 @@ def _load_compatible(job_dir, cfg_hash, fingerprint):
 
 
 def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
-                 job_config=None, on_iteration=None, stop_flag=None):
+                 job_config=None, on_iteration=None, stop_flag=None, sampler=None):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
 
-    env_factory: () -> VecEnv (see core.ppo.rollout); called once, after status `running`.
+    env_factory: () -> VecEnv (see core.ppo.rollout), or an EnvShards recipe (needed for more
+                 than one sampling worker); built after status `running`.
     ppo_config:  PPOConfig (seed, threads, all learning settings).
     budget:      Budget(samples=..., minutes=..., iterations=...).
     job_dir:     directory (created if missing); must not hold a checkpoint unless resume.
@@ -95,6 +96,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                  or dataclass of JSON-able values: stored in the checkpoint, compared on resume.
     on_iteration: optional callback(record) after each iteration (e.g. print in headless mode).
     stop_flag:   optional StopFlag-like object (is_set()) to stop from another thread.
+    sampler:     SamplerConfig (core.sampling): local or Ray, number of workers; None = local, 1.
     """
     job_dir = pathlib.Path(job_dir)
     job_dir.mkdir(parents=True, exist_ok=True)
@@ -104,27 +106,24 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     saved = _load_compatible(job_dir, cfg_hash, fingerprint) if resume else None
     if not resume and has_checkpoint(job_dir):
         raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
-    env = None
+    env = None  # the sampler: the envs of all its shards
     with StopFlag() as signal_flag:
         stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set
         st.write_status(job_dir, st.RUNNING, pid=os.getpid())
         try:
-            env = env_factory()
-            log_std = env.action_log_std(ppo_config.log_std) if hasattr(env, "action_log_std") else None
-            ppo = PPO(env.obs_dim, env.act_dim, ppo_config, log_std=log_std)
-            collector = Collector(env, ppo)
+            env = make_sampler(sampler, env_factory, ppo_config)
+            ppo = PPO(env.obs_dim, env.act_dim, ppo_config, log_std=env.log_std)
             if saved is not None:
                 meta, ppo_state, env_state = saved
                 ppo.load_state_dict(ppo_state)
-                if hasattr(env, "load_state_dict"):
-                    env.load_state_dict(env_state)
+                env.load_state_dict(env_state)
                 iteration, samples, elapsed = meta["iteration"], meta["samples"], meta["elapsed_s"]
                 truncate_progress(job_dir, iteration)
-                collector.reset(seed=None)  # new episodes, the env's RNG stream continues
+                env.reset(seed=None)  # new episodes, the envs' RNG streams continue
             else:
                 iteration, samples, elapsed = 0, 0, 0.0
                 clear_progress(job_dir)
-                collector.reset(seed=ppo_config.seed)
+                env.reset(seed=ppo_config.seed)
 
             def meta_now():
                 return {"iteration": iteration, "samples": samples, "elapsed_s": elapsed,
@@ -139,7 +138,8 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
             session_start, base_elapsed = time.monotonic(), elapsed
             while not budget.reached(iteration, samples, elapsed) and not stop():
                 t0 = time.monotonic()
-                rollout = collector.collect(T, should_stop=stop)
+                restarts_before = env.worker_restarts
+                rollout = env.collect(ppo, T, should_stop=stop)
                 if rollout is None:
                     aborted = True
                     break
@@ -153,7 +153,8 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                 samples += rollout.num_samples
                 elapsed = base_elapsed + (t2 - session_start)
                 record = _record(iteration, samples, elapsed, rollout, losses, t1 - t0, t2 - t1,
-                                 budget.eta_s(iteration, samples, elapsed))
+                                 budget.eta_s(iteration, samples, elapsed),
+                                 worker_restarts=env.worker_restarts - restarts_before)
                 # Progress first, checkpoint second: a kill in between leaves a line newer
                 # than the checkpoint, which a resume drops (never a gap in the numbering).
                 append_progress(job_dir, record)
@@ -179,11 +180,11 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                             traceback=traceback.format_exc())
             raise
         finally:
-            if env is not None and hasattr(env, "close"):
+            if env is not None:
                 env.close()
 
 
-def _record(iteration, samples, elapsed, rollout, losses, rollout_s, update_s, eta_s):
+def _record(iteration, samples, elapsed, rollout, losses, rollout_s, update_s, eta_s, worker_restarts=0):
     s = rollout.stats
     return {
         "iteration": iteration,
@@ -201,6 +202,7 @@ def _record(iteration, samples, elapsed, rollout, losses, rollout_s, update_s, e
         "eta_s": eta_s,
         "rollout_s": rollout_s,
         "update_s": update_s,
+        "worker_restarts": worker_restarts,
         **losses,
         "terms": s["terms"],
     }

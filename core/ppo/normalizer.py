@@ -27,11 +27,18 @@ class RunningNormalizer:
         if not self.enabled:
             return
         x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
-        n_b = x.shape[0]
-        if n_b == 0:
+        if x.shape[0] == 0:
             return
         mean_b = x.mean(0)
-        m2_b = ((x - mean_b) ** 2).sum(0)
+        self._combine(x.shape[0], mean_b, ((x - mean_b) ** 2).sum(0))
+
+    def merge(self, other):
+        """Fold in the statistics of another normalizer of the same dim (e.g. what a sampling
+        worker saw this iteration): the same result as updating with its data."""
+        if self.enabled and other.count > 0:
+            self._combine(other.count, other.mean, other.m2)
+
+    def _combine(self, n_b, mean_b, m2_b):
         n = self.count + n_b
         delta = mean_b - self.mean
         self.mean = self.mean + delta * (n_b / n)

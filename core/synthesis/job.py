@@ -2,10 +2,12 @@
 
 Config JSON (unknown keys are errors):
     {"kinematic": "jobs/cvae", "segments": 5, "env": {EnvConfig}, "reward_preset": "ballet",
-     "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0}
+     "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0,
+     "sampler": {"backend": "local" | "ray", "workers": 1, "address": null}}   (core.sampling)
 The clips, their skeleton and the train/test split are the kinematic model's.
 """
 import dataclasses
+import functools
 import os
 
 import mujoco
@@ -16,8 +18,10 @@ from ..training import resume_identity
 from ..envs.config import EnvConfig, reward_config
 from ..jobs import Budget
 from ..ppo.config import ppo_config
+from ..sampling import EnvShards, SamplerConfig
 
-TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed"}
+TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed",
+            "sampler"}
 
 
 @dataclasses.dataclass
@@ -31,6 +35,7 @@ class DualJob:
     ppo: object
     budget: Budget
     seed: int
+    sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
 
     def to_dict(self):
         return to_dict(self)
@@ -55,7 +60,8 @@ def resolve_dual(raw):
                    reward_preset=raw.get("reward_preset", "ballet"),
                    reward=reward_config(raw.get("reward_preset", "ballet"), **(raw.get("reward") or {})),
                    ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
-                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed)
+                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
+                   sampler=from_dict(SamplerConfig, raw.get("sampler") or {}, "sampler"))
 
 
 @dataclasses.dataclass
@@ -93,6 +99,12 @@ def build_dual(job):
     train = [i for i, n in enumerate(clips.names) if n in train_names]
     test = [i for i in range(len(clips.names)) if i not in train]
     return DualProblem(clips.humanoid, clips, train, test, fc, floor_lift(clips.humanoid, clips))
+
+
+def dual_env_shards(job, problem):
+    """The job's training envs as an EnvShards recipe (what the sampler splits into workers)."""
+    return EnvShards(functools.partial(make_dual_env, job, problem), num_envs=job.env.num_envs, seed=job.seed,
+                     threaded=True, num_threads=job.env.num_threads)
 
 
 def make_dual_env(job, problem, num_envs=None, segments=None, seed=None, **env_overrides):

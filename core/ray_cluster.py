@@ -1,0 +1,51 @@
+"""Joining a Ray cluster (optional: `pip install -r requirements-ray.txt`).
+
+    ray = connect("auto")            # the cluster `ray start --head` made; see README
+    opts = actor_options(cpus=1)     # ship this project's `core` package to the workers
+
+Used by the Ray sampler (training) and the crowd's Ray tasks. Nothing here runs unless a
+job asks for Ray; without Ray installed the local backend works as before.
+"""
+import os
+
+INSTALL_HINT = "install the optional Ray extra: pip install -r requirements-ray.txt (ray==2.61.0)"
+
+
+def require_ray():
+    """The ray module, or a clear error saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError(f"this job uses the Ray backend but Ray is not installed: {INSTALL_HINT}") from None
+    return ray
+
+
+def connect(address=None):
+    """Join the cluster at `address` ('auto', 'HOST:PORT', 'ray://HOST:10001'), or, with None,
+    RAY_ADDRESS if set, else start a private Ray instance on this machine. A Ray already
+    initialized in this process is used as it is: whoever called ray.init must then pass
+    runtime_env=runtime_env() (Ray ships local packages only at that point), as the tests do."""
+    ray = require_ray()
+    if ray.is_initialized():
+        return ray
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    try:
+        ray.init(address=address, runtime_env=runtime_env(), include_dashboard=False, log_to_driver=False,
+                 configure_logging=False)
+    except ConnectionError as e:
+        raise RuntimeError(f"cannot reach the Ray cluster at {address!r}: {e} (start it with `ray start --head`, "
+                           "see README, or leave sampler.address empty for a private instance)") from None
+    return ray
+
+
+def runtime_env():
+    """Ray runtime environment that ships the `core` package to every worker, so the nodes
+    need only the pinned dependencies (mujoco, torch, numpy, ray), not a copy of the project."""
+    return {"py_modules": [os.path.dirname(os.path.abspath(__file__))],
+            "env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}
+
+
+def actor_options(cpus=1):
+    """Actors and tasks: CPUs reserved; a lost one is not restarted by Ray (the sampler replaces
+    it itself, with the shard's state of the start of the iteration)."""
+    return {"num_cpus": int(cpus), "max_restarts": 0}

@@ -1,0 +1,46 @@
+"""Where a training job's environments run: the `sampler` section of a job config.
+
+    {"sampler": {"backend": "ray", "workers": 4, "address": "auto"}}
+
+`local` (the default) needs no Ray. `workers` splits the job's env.num_envs into that many
+shards, each with its own environments, action noise and seeds; results depend on the
+worker count but not on the backend, so a job may move between a workstation (local) and
+a cluster (ray) and, with the same seed and workers, learn the same policy.
+"""
+import dataclasses
+
+from ..config_util import ConfigError
+
+BACKENDS = ("local", "ray")
+
+
+@dataclasses.dataclass(frozen=True)
+class SamplerConfig:
+    backend: str = "local"
+    """'local': every shard in the training process. 'ray': one Ray actor per shard, on
+    whatever nodes the cluster has (needs the optional Ray install, requirements-ray.txt)."""
+    workers: int = 1
+    """Shards the environments are split into (the job's num_envs over this many)."""
+    address: str | None = None
+    """Ray cluster to join: 'auto' (the cluster `ray start` made on this machine, or
+    RAY_ADDRESS), 'HOST:6379', 'ray://HOST:10001'; None: join RAY_ADDRESS if set, else start
+    a private Ray instance on this machine for the job. Ignored by 'local'."""
+    cpus_per_worker: int = 1
+    """CPUs each Ray actor reserves (and threads its simulation uses)."""
+    max_worker_restarts: int = 3
+    """A lost Ray worker is replaced and its shard re-sampled, at most this many times per
+    iteration; then the iteration fails (status `failed`; --resume continues)."""
+
+    def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"sampler.backend {self.backend!r}: choose one of {', '.join(BACKENDS)}")
+        if not isinstance(self.workers, int) or self.workers < 1:
+            raise ConfigError(f"sampler.workers must be an integer >= 1, got {self.workers!r}")
+        if self.cpus_per_worker < 1:
+            raise ConfigError("sampler.cpus_per_worker must be >= 1")
+        if self.max_worker_restarts < 0:
+            raise ConfigError("sampler.max_worker_restarts must be >= 0")
+
+
+RESUME_FREE = ("backend", "address", "cpus_per_worker", "max_worker_restarts")
+"""Sampler settings a resume may change (they move the work, not what is learned)."""
