@@ -46,6 +46,11 @@ def runtime_env():
 
 
 def actor_options(cpus=1):
-    """Actors and tasks: CPUs reserved; a lost one is not restarted by Ray (the sampler replaces
+    """Sampling actors: CPUs reserved; a lost one is not restarted by Ray (the sampler replaces
     it itself, with the shard's state of the start of the iteration)."""
     return {"num_cpus": int(cpus), "max_restarts": 0}
+
+
+def task_options(cpus=1, retries=2):
+    """Stateless tasks (a crowd character): CPUs reserved; Ray re-runs one whose worker died."""
+    return {"num_cpus": int(cpus), "max_retries": int(retries)}

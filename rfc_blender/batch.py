@@ -30,10 +30,12 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
                                          of the clips' skeleton (default: the last imported), with arrows
     bake-crowd [--job-dir DIR] --count K [--seconds S] [--layout grid|scatter] [--spacing M]
           [--area WxH] [--facing random|DEG] [--seed N] [--armature NAME] [--workers N] [--arrows]
+          [--ray-address ADDR]
                                          K characters from one rig (linked duplicates of its meshes), each
                                          its own seed and action, in the collection 'RFC Crowd <rig>';
                                          synthesis in parallel worker processes (--workers, default
-                                         --threads); prints progress and the crowd's figures
+                                         --threads), or as Ray tasks over a cluster (--ray-address);
+                                         prints progress and the crowd's figures
     save OUT.blend                       save the file
     demo [--minutes M] [--out DIR] [--synthetic]
                                          the whole pipeline on the paper's ballet clip (CMU 05_06 from
@@ -53,6 +55,7 @@ Example:
         + bake + preview --out demo + save demo.blend
 """
 import argparse
+import json
 import os
 import sys
 
@@ -173,6 +176,8 @@ def parser():
     s.add_argument("--workers", type=int, default=0, help="synthesis processes at once (default --threads)")
     s.add_argument("--threads", type=int, default=1)
     s.add_argument("--arrows", action="store_true", help="residual-force arrows per character")
+    s.add_argument("--ray-address", default="", help="synthesize the characters as Ray tasks on this cluster "
+                                                     "(auto, HOST:6379, ray://HOST:10001)")
     s.add_argument("--python", default="")
     s = sub.add_parser("save", help="save the .blend")
     s.add_argument("file")
@@ -443,14 +448,15 @@ def _synth_command(session, args):
     try:
         crowd = synthesis.CrowdBake(context, job_dir, obj, args.count, args.seconds, layout=args.layout,
                                     spacing=args.spacing, area=(w, h), facing=facing, seed=args.seed,
-                                    workers=args.workers or args.threads, python=python, arrows=args.arrows)
-        print(f"[rfc] crowd of {args.count} x {args.seconds:g} s from '{obj.name}', {crowd.workers} synthesis "
-              f"worker(s)", flush=True)
+                                    workers=args.workers or args.threads, python=python, arrows=args.arrows,
+                                    ray_address=args.ray_address)
+        where = f"Ray tasks on {crowd.ray_address}" if crowd.ray_address else f"{crowd.workers} synthesis worker(s)"
+        print(f"[rfc] crowd of {args.count} x {args.seconds:g} s from '{obj.name}', {where}", flush=True)
         crowd.run(on_progress=lambda c: print(f"[rfc] {c.status_text()}  {100 * c.fraction:3.0f}%", flush=True))
     except (RuntimeError, ValueError, OSError) as err:
         raise BatchError(str(err)) from None
     summary = crowd.summary()
-    print(f"[rfc] crowd {summary}", flush=True)
+    print(f"[rfc] crowd {json.dumps(summary)}", flush=True)
     if crowd.errors:
         raise BatchError(f"{len(crowd.errors)} character(s) failed: {crowd.errors[0]}")
 

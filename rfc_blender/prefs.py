@@ -1,4 +1,5 @@
-"""Add-on preferences: the training interpreter, its environment, the jobs folder, CPU threads.
+"""Add-on preferences: the training interpreter, its environment, the jobs folder, CPU threads,
+the Ray cluster crowds are spread over.
 
 When the add-on is registered from the source tree (tests, the bpy module in plain Python)
 it is not an enabled add-on, so `get()` falls back to `FALLBACK`, an object with the same
@@ -23,6 +24,7 @@ class _Fallback:
     jobs_dir = ""
     threads = 1
     wheel_dir = ""
+    ray_address = ""
 
 
 FALLBACK = _Fallback()
@@ -216,6 +218,10 @@ class RFCPreferences(bpy.types.AddonPreferences):
                          description="Threads the training worker steps the simulation with")
     wheel_dir: StringProperty(name="Local Wheel Folder", subtype="DIR_PATH", default="",
                               description="Install from this folder of wheels only (pip --no-index), no download")
+    ray_address: StringProperty(name="Ray Cluster", default="",
+                                description="Bake Crowd runs the characters' synthesis as Ray tasks on this cluster "
+                                            "(auto, HOST:6379 or ray://HOST:10001; needs Ray in the training "
+                                            "Python, README 'Scaling out on Ray'); empty: worker processes here")
 
     def draw(self, context):
         layout = self.layout
@@ -224,6 +230,7 @@ class RFCPreferences(bpy.types.AddonPreferences):
         layout.prop(self, "jobs_dir")
         layout.prop(self, "threads")
         layout.prop(self, "wheel_dir")
+        layout.prop(self, "ray_address")
         row = layout.row()
         row.operator(RFC_OT_check_environment.bl_idname, icon="CHECKMARK")
         row.operator(RFC_OT_install_environment.bl_idname, icon="IMPORT")

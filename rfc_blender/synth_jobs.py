@@ -241,22 +241,26 @@ class SynthPool:
 
     The tasks are dealt round-robin to min(workers, tasks) processes of
     `python -m rfc_blender.synth_many` (several seeds per process: the interpreter, torch and
-    mujoco start once), which report each finished seed by a line in their log.
+    mujoco start once), which report each finished seed by a line in their log. With
+    `ray_address`, one such process runs every task as a Ray task on that cluster (the
+    characters spread over its nodes; the results still land in this job's synth/ folder).
     `poll()` starts the workers, reads their logs and returns the tasks that finished since
     the last call (dicts: index, seed, seconds, out, figures, error, wall_s); nothing blocks.
     """
 
     TAG, ERROR_TAG = "RFC_SYNTH ", "RFC_SYNTH_ERROR "
 
-    def __init__(self, python, job_dir, tasks, workers=1, tag=""):
+    def __init__(self, python, job_dir, tasks, workers=1, tag="", ray_address=None):
         check_trained(job_dir)
         self.python, self.job_dir, self.tag = python, os.path.abspath(job_dir), tag or "synth"
+        self.ray_address = ray_address or None
         self.tasks = [dict(index=i, seed=int(seed), seconds=float(sec), out=result_path(job_dir, seed, sec, tag),
                            figures=None, error=None) for i, (seed, sec) in enumerate(tasks)]
-        n = max(1, min(int(workers), len(self.tasks)))
+        n = 1 if self.ray_address else max(1, min(int(workers), len(self.tasks)))
         self.workers = [{"tasks": self.tasks[w::n], "proc": None, "log": None, "offset": 0, "done": 0, "since": None}
                         for w in range(n)] if self.tasks else []
         self.finished = []
+        self.reported = set()  # indices of the tasks in `finished`
         self.started = False
 
     def _start(self, w, worker):
@@ -265,6 +269,8 @@ class SynthPool:
         seconds = worker["tasks"][0]["seconds"]
         cmd = [self.python, "-m", "rfc_blender.synth_many", control_dir(self.job_dir), "--seconds", repr(seconds),
                "--seeds", *[str(t["seed"]) for t in worker["tasks"]], "--outs", *[t["out"] for t in worker["tasks"]]]
+        if self.ray_address:
+            cmd += ["--ray-address", self.ray_address]
         with open(worker["log"], "w") as log:
             log.write(f"$ {' '.join(cmd)}\n")
             log.flush()
@@ -289,12 +295,14 @@ class SynthPool:
         for tag, key in ((self.TAG, "figures"), (self.ERROR_TAG, "error")):
             if line.startswith(tag):
                 info = json.loads(line[len(tag):])
-                task = worker["tasks"][worker["done"]]
+                # By seed, not by order: Ray reports the seeds as they finish.
+                task = next(t for t in worker["tasks"] if t["seed"] == info.get("seed") and t["index"] not in self.reported)
                 worker["done"] += 1
                 now = time.perf_counter()
                 task["wall_s"], worker["since"] = now - worker["since"], now
                 task[key] = info if key == "figures" else info.get("error", "failed")
                 self.finished.append(task)
+                self.reported.add(task["index"])
                 done.append(task)
 
     def poll(self):
@@ -313,9 +321,10 @@ class SynthPool:
             if ended and worker["done"] < len(worker["tasks"]):
                 why = jobs._last_error(open(worker["log"], errors="replace").read()) if os.path.exists(
                     worker["log"]) else "no output"
-                for task in worker["tasks"][worker["done"]:]:
+                for task in [t for t in worker["tasks"] if t["index"] not in self.reported]:
                     task["error"], task["wall_s"] = f"the synthesis worker stopped: {why}", 0.0
                     self.finished.append(task)
+                    self.reported.add(task["index"])
                     done.append(task)
                 worker["done"] = len(worker["tasks"])
         return done

@@ -245,7 +245,7 @@ class CrowdBake:
 
     def __init__(self, context, job_dir, rig, count, seconds, layout="grid", spacing=2.0, area=(10.0, 10.0),
                  facing="random", seed=0, workers=None, python=None, arrows=False,
-                 newtons_per_metre=bake.DEFAULT_N_PER_M):
+                 newtons_per_metre=bake.DEFAULT_N_PER_M, ray_address=None):
         if rig is None or rig.type != "ARMATURE":
             raise RuntimeError("select the rig (an armature) to make the crowd of")
         if seconds <= 0:
@@ -261,8 +261,9 @@ class CrowdBake:
         self.positions = self.positions + np.array([cursor.x, cursor.y])
         self.seeds = [int(seed) * 1000 + k for k in range(self.count)]
         self.workers = max(1, min(self.count, int(workers or prefs.get(context).threads)))
+        self.ray_address = (prefs.get(context).ray_address if ray_address is None else ray_address) or None
         self.pool = synth_jobs.SynthPool(python, self.job_dir, [(s, self.seconds) for s in self.seeds],
-                                         workers=self.workers, tag=f"crowd{int(seed)}")
+                                         workers=self.workers, tag=f"crowd{int(seed)}", ray_address=self.ray_address)
         self.collection = bpy.data.collections.new(f"RFC Crowd {rig.name}")
         context.scene.collection.children.link(self.collection)
         self.collection[CROWD_TAG] = self.job_dir
@@ -347,6 +348,7 @@ class CrowdBake:
         per = [t["figures"].get("realtime_factor") for t in self.pool.finished if t.get("figures")]
         return {"characters": self.baked, "seconds": self.seconds, "wall_s": round(wall, 2),
                 "synthesis_s": round(self.synth_wall_s, 2), "bake_s": round(self.bake_s, 2), "workers": self.workers,
+                "ray_address": self.ray_address,
                 "mean_realtime_factor": round(float(np.mean(per)), 1) if per else None,
                 "crowd_realtime_factor": round(self.baked * self.seconds / wall, 1) if wall > 0 else None,
                 "errors": self.errors, "collection": self.collection.name}

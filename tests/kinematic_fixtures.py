@@ -1,5 +1,9 @@
 """Shared tiny setups of the kinematic forecasting tests (a few real Bandai clips)."""
-from conftest import mocap
+import json
+import subprocess
+import sys
+
+from conftest import ROOT, mocap
 
 BANDAI = "bandai/dataset-2_normal/"
 CLIP_NAMES = ["dataset-2_walk_normal_001.bvh", "dataset-2_walk_normal_002.bvh",
@@ -17,3 +21,24 @@ def tiny_job(model="cvae", **extra):
     """A KinematicJobConfig dict: 4 clips (one walk and one turn held out), tiny networks."""
     return {"model": model, "data": {"clips": clip_paths(), "stride": 3}, model: TINY_NETS[model],
             "steps_per_iteration": 4, **extra}
+
+
+def core(*args, timeout=300):
+    """`python -m core ARGS` from the repo root, output captured."""
+    return subprocess.run([sys.executable, "-m", "core", *map(str, args)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def train_tiny_dual(root):
+    """A real, tiny dual-policy model under `root`: CVAE (2 iterations) then the control
+    policy (2 iterations, 4 envs); returns the control job folder."""
+    cfg = root / "tiny.json"
+    cfg.write_text(json.dumps({"cvae": TINY_NETS["cvae"], "steps_per_iteration": 4, "data": {"stride": 3}}))
+    kin = root / "cvae"
+    proc = core("train-kinematic", "--clips", *clip_paths(), "--model", "cvae", "--config", cfg, "--iterations", 2,
+                "--job-dir", kin)
+    assert proc.returncode == 0, proc.stderr
+    dual = root / "control"
+    proc = core("train-dual", "--kinematic", kin, "--job-dir", dual, "--iterations", 2, "--envs", 4, "--threads", 1)
+    assert proc.returncode == 0, proc.stderr
+    return dual

@@ -3,6 +3,7 @@ down by this module: the same results as the local backend, a lost worker replac
 joining a cluster by its address."""
 import functools
 import json
+import os
 import subprocess
 import sys
 
@@ -14,6 +15,7 @@ from ray import cloudpickle
 
 import toy_env
 from conftest import ROOT, mocap
+from kinematic_fixtures import clip_paths, train_tiny_dual
 from core.jobs import Budget, read_progress, read_status, run_training
 from core.ppo import ppo_config
 from core.ray_cluster import runtime_env
@@ -116,3 +118,60 @@ def test_cli_job_joins_the_cluster_by_its_address(tmp_path):
                                 "max_worker_restarts": 3}
     assert [r["samples"] for r in read_progress(tmp_path / "job")] == [128]
     assert np.isfinite(read_progress(tmp_path / "job")[0]["imitation_return"])
+
+
+@pytest.fixture(scope="module")
+def dual_job(tmp_path_factory):
+    return train_tiny_dual(tmp_path_factory.mktemp("dual"))
+
+
+def test_dual_policy_training_on_ray_matches_local(dual_job, tmp_path):
+    from core.jobs.files import read_json
+    from core.synthesis.job import build_dual, dual_env_shards, resolve_dual
+
+    job = resolve_dual(dict(read_json(dual_job / "config.json"), ppo={"samples_per_iter": 64}))
+    problem = build_dual(job)
+    for backend in ("local", "ray"):
+        run_training(dual_env_shards(job, problem), job.ppo, Budget(iterations=1), tmp_path / backend,
+                     job_config=job.identity(), sampler=SamplerConfig(backend=backend, workers=2))
+    local, remote = numbers(tmp_path / "local"), numbers(tmp_path / "ray")
+    assert local[0]["samples"] == remote[0]["samples"] == 64
+    for key in ("reward_mean", "policy_loss", "value_loss"):
+        assert local[0][key] == pytest.approx(remote[0][key], rel=1e-5, abs=1e-7), key
+    assert_same_policy(tmp_path / "local", tmp_path / "ray", atol=1e-5)
+
+
+def test_crowd_synthesis_as_ray_tasks(dual_job, tmp_path):
+    from core.synthesis.synthesize import synthesize
+
+    address = ray.get_runtime_context().gcs_address
+    seeds, outs = [7, 8, 9], [tmp_path / f"s{k}.npz" for k in (7, 8, 9)]
+    proc = subprocess.run([sys.executable, "-m", "rfc_blender.synth_many", str(dual_job), "--seconds", "2",
+                           "--seeds", *map(str, seeds), "--outs", *map(str, outs), "--ray-address", address],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    reports = [json.loads(s.split(" ", 1)[1]) for s in proc.stdout.splitlines() if s.startswith("RFC_SYNTH ")]
+    assert sorted(r["seed"] for r in reports) == seeds and all(r["frames"] == 61 for r in reports)
+    here = synthesize(dual_job, 2.0, 8)
+    with np.load(outs[1]) as z:
+        np.testing.assert_allclose(z["qpos"], here["qpos"], atol=1e-9)  # a Ray task plays the same motion
+    with np.load(outs[0]) as a, np.load(outs[2]) as b:
+        assert not np.allclose(a["qpos"], b["qpos"])
+
+
+def test_batch_bake_crowd_spreads_characters_over_the_cluster(dual_job, tmp_path):
+    from blender.runner import BPY_PYTHON
+
+    address = ray.get_runtime_context().gcs_address
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
+    proc = subprocess.run([BPY_PYTHON, str(ROOT / "rfc_blender" / "batch.py"), "import", clip_paths()[0], "+",
+                           "bake-crowd", "--job-dir", str(dual_job), "--count", "3", "--seconds", "2",
+                           "--ray-address", address, "+", "save", str(tmp_path / "crowd.blend")],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    lines = [s for s in proc.stdout.splitlines() if s.startswith("[rfc]")]
+    assert any(f"Ray tasks on {address}" in s for s in lines), lines
+    assert any("baked 3/3" in s for s in lines), lines
+    summary = json.loads(next(s for s in lines if s.startswith("[rfc] crowd {")).split("crowd ", 1)[1])
+    assert summary["characters"] == 3 and summary["ray_address"] == address and not summary["errors"]
+    assert (tmp_path / "crowd.blend").exists()

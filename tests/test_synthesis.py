@@ -1,34 +1,16 @@
 """Dual-policy control at tiny scale: a kinematic CVAE, a control policy tracking its
 forecasts, and synthesis of new motion that varies with the seed."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from conftest import ROOT
-from kinematic_fixtures import TINY_NETS, clip_paths
-
-
-def core(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "core", *map(str, args)], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout)
+from kinematic_fixtures import core, train_tiny_dual
 
 
 @pytest.fixture(scope="module")
 def dual_job(tmp_path_factory):
-    root = tmp_path_factory.mktemp("dual")
-    cfg = root / "tiny.json"
-    cfg.write_text(json.dumps({"cvae": TINY_NETS["cvae"], "steps_per_iteration": 4, "data": {"stride": 3}}))
-    kin = root / "cvae"
-    proc = core("train-kinematic", "--clips", *clip_paths(), "--model", "cvae", "--config", cfg, "--iterations", 2,
-                "--job-dir", kin)
-    assert proc.returncode == 0, proc.stderr
-    dual = root / "control"
-    proc = core("train-dual", "--kinematic", kin, "--job-dir", dual, "--iterations", 2, "--envs", 4, "--threads", 1)
-    assert proc.returncode == 0, proc.stderr
-    return dual
+    return train_tiny_dual(tmp_path_factory.mktemp("dual"))
 
 
 def test_dual_env_tracks_forecasts_in_segments(dual_job):

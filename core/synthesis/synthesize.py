@@ -1,11 +1,14 @@
 """Never-ending motion: the kinematic and the control policy played together for any length.
 
     run = synthesize(job_dir, seconds=600, seed=3)
+    synth = load_synthesizer(job_dir)            # load once, play many seeds (crowds)
+    runs = [synthesize(synth, 60, seed) for seed in (1, 2, 3)]
 writes nothing itself; `save_result` writes the evaluate layout (qpos, body_pos, body_quat,
 residual_force, residual_point, foot_contact, ref_body_pos, body_names, fps), so the same
 bake code applies. A fall is counted and the character restarts from a fresh stretch of
 the data, so the result always has the length asked for.
 """
+import dataclasses
 import os
 import time
 
@@ -14,15 +17,35 @@ import numpy as np
 from ..evaluate import Recorder, policy_action
 
 
-def synthesize(job_dir, seconds, seed=0, progress=None):
-    """Play for `seconds` (simulated); returns dict of arrays plus falls, wall_s, speed."""
+@dataclasses.dataclass
+class Synthesizer:
+    """A trained dual-policy model, ready to play: its job, what the job builds (humanoid,
+    clips, forecaster) and the control policy. Picklable, so a crowd on Ray ships it to the
+    workers once (core.synthesis.ray_crowd) instead of every node reading the job folder."""
+
+    job: object
+    problem: object
+    policy: object
+
+
+def load_synthesizer(job_dir):
+    """The Synthesizer of a train-dual job folder (config.json, policy.pt, its kinematic job)."""
     from ..jobs import load_policy
     from ..jobs.files import read_json
-    from .job import build_dual, make_dual_env, resolve_dual
+    from .job import build_dual, resolve_dual
 
     job = resolve_dual(read_json(os.path.join(job_dir, "config.json")))
-    problem = build_dual(job)
-    policy = load_policy(job_dir)
+    return Synthesizer(job, build_dual(job), load_policy(job_dir))
+
+
+def synthesize(synthesizer, seconds, seed=0, progress=None):
+    """Play for `seconds` (simulated) from a Synthesizer or a job folder; returns dict of
+    arrays plus falls, wall_s, speed."""
+    from .job import make_dual_env
+
+    if not isinstance(synthesizer, Synthesizer):
+        synthesizer = load_synthesizer(synthesizer)
+    job, problem, policy = synthesizer.job, synthesizer.problem, synthesizer.policy
     env = make_dual_env(job, problem, num_envs=1, segments=0, seed=seed, num_threads=1, init_noise=0.0)
     env.auto_reset = False
     obs = env.reset(seed=seed)[0]
