@@ -11,16 +11,17 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
                                          a .bvh, or an .amc with its .asf, onto a new armature
     train [--minutes M] [--mode implicit|explicit|off] [--explicit-bodies a,b] [--preset fast|paper]
           [--armature NAME] [--action NAME] [--frames START-END] [--from-file] [--job-dir DIR] [--resume]
-          [--seed S] [--python PY] [--threads N]
+          [--seed S] [--python PY] [--threads N] [--ray-address ADDR --ray-workers N]
                                          export the motion and train, waiting for the worker and
-                                         printing a line per iteration
+                                         printing a line per iteration; with --ray-*, the job's
+                                         environments run as N Ray actors on that cluster
     bake [--job-dir DIR] [--target copy|self] [--no-arrows] [--newtons-per-metre N] [--python PY]
                                          the simulated motion as a new action, force arrows; prints metrics
     preview [--job-dir DIR] [--out DIR] [--frames N] [--size WxH]
                                          filmstrip.png of the baked result (Workbench) and learning_curve.png
     train-synth (--clips FILE_OR_GLOB... | --folder DIR | --actions A,B,...) [--asf ASF] [--armature NAME]
           [--minutes M] [--mode implicit|explicit|off] [--job-dir DIR] [--resume] [--seed S] [--python PY]
-          [--threads N]
+          [--threads N] [--ray-address ADDR --ray-workers N]
                                          train a motion synthesizer (dual policy: kinematic CVAE, then
                                          the RFC control policy tracking it) on clips of one skeleton,
                                          waiting for both stages and printing a line per iteration
@@ -126,6 +127,7 @@ def parser():
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--python", default="", help="interpreter with mujoco and torch (default: auto-detected)")
     s.add_argument("--threads", type=int, default=1)
+    _ray_training_flags(s)
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
     s = sub.add_parser("bake", help="bake a trained job onto its armature")
@@ -152,6 +154,7 @@ def parser():
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--python", default="")
     s.add_argument("--threads", type=int, default=1)
+    _ray_training_flags(s)
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
     s = sub.add_parser("bake-synth", help="bake new motion of a motion synthesizer onto an armature")
@@ -269,6 +272,7 @@ def run_command(session, args):
     elif args.command == "train":
         python = _python(args)
         prefs.FALLBACK.threads = max(1, args.threads)
+        _use_ray_flags(prefs, args)
         if args.resume:
             info = _resume(session, args, context, python)
         else:
@@ -389,6 +393,7 @@ def _synth_command(session, args):
     if args.command == "train-synth":
         python = _python(args)
         prefs.FALLBACK.threads = max(1, args.threads)
+        _use_ray_flags(prefs, args)
         if args.resume:
             info = _resume(session, args, context, python)
         else:
@@ -459,6 +464,18 @@ def _synth_command(session, args):
     print(f"[rfc] crowd {json.dumps(summary)}", flush=True)
     if crowd.errors:
         raise BatchError(f"{len(crowd.errors)} character(s) failed: {crowd.errors[0]}")
+
+
+def _ray_training_flags(s):
+    s.add_argument("--ray-address", default="", help="Ray cluster for the job's environments (README, Ray)")
+    s.add_argument("--ray-workers", type=int, default=0, help="Ray actors the environments are split over")
+
+
+def _use_ray_flags(prefs, args):
+    """New jobs of this command train on Ray when both flags are given (the preferences' Ray fields)."""
+    if bool(args.ray_address) != (args.ray_workers > 0):
+        raise BatchError("give both --ray-address and --ray-workers N (or neither)")
+    prefs.FALLBACK.ray_address, prefs.FALLBACK.ray_workers = args.ray_address, max(0, args.ray_workers)
 
 
 def setup():

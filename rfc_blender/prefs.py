@@ -25,6 +25,7 @@ class _Fallback:
     threads = 1
     wheel_dir = ""
     ray_address = ""
+    ray_workers = 0
 
 
 FALLBACK = _Fallback()
@@ -32,6 +33,15 @@ LAST_CHECK = {}
 """The last 'Check training environment' report (shown in the preferences)."""
 INSTALL = {"state": "idle", "log": "", "message": ""}
 """The running or last 'Install training environment' (written by its thread, read by a timer)."""
+
+
+def sampler_section(context=None):
+    """The `sampler` section new training jobs get: Ray when a cluster and workers are set, else None."""
+    p = get(context)
+    address, workers = (getattr(p, "ray_address", "") or "").strip(), int(getattr(p, "ray_workers", 0) or 0)
+    if not address or workers < 1:
+        return None
+    return {"backend": "ray", "workers": workers, "address": address}
 
 
 def get(context=None):
@@ -222,6 +232,10 @@ class RFCPreferences(bpy.types.AddonPreferences):
                                 description="Bake Crowd runs the characters' synthesis as Ray tasks on this cluster "
                                             "(auto, HOST:6379 or ray://HOST:10001; needs Ray in the training "
                                             "Python, README 'Scaling out on Ray'); empty: worker processes here")
+    ray_workers: IntProperty(name="Ray Sampling Workers", default=0, min=0, max=1024,
+                             description="With a Ray Cluster: new training jobs (Train RFC, the synthesizer's "
+                                         "control policy) split their environments over this many Ray actors; "
+                                         "0: training stays in the local worker process")
 
     def draw(self, context):
         layout = self.layout
@@ -231,6 +245,7 @@ class RFCPreferences(bpy.types.AddonPreferences):
         layout.prop(self, "threads")
         layout.prop(self, "wheel_dir")
         layout.prop(self, "ray_address")
+        layout.prop(self, "ray_workers")
         row = layout.row()
         row.operator(RFC_OT_check_environment.bl_idname, icon="CHECKMARK")
         row.operator(RFC_OT_install_environment.bl_idname, icon="IMPORT")

@@ -87,6 +87,8 @@ def start_training(context, obj=None, actions=(), clips=(), asf="", minutes=10.0
                                        overrides=overrides)
         threads = prefs.get(context).threads
         config["control"].setdefault("env", {}).setdefault("num_threads", threads)
+        if prefs.sampler_section(context):
+            config["control"].setdefault("sampler", prefs.sampler_section(context))
         jobs.write_job(job_dir, config, meta)
         synth_jobs.launch(job_dir, python, threads=threads)
     except Exception:

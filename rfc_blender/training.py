@@ -199,6 +199,8 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
                                  minutes=minutes, iterations=iterations, seed=seed, overrides=overrides)
         config.update(file_keys)
         config.setdefault("env", {}).setdefault("num_threads", prefs.get(context).threads)
+        if prefs.sampler_section(context):
+            config.setdefault("sampler", prefs.sampler_section(context))
         jobs.write_job(job_dir, config, meta)
         jobs.launch(job_dir, python, threads=prefs.get(context).threads)
     except Exception:

@@ -16,7 +16,7 @@ from ray import cloudpickle
 import toy_env
 from conftest import ROOT, mocap
 from kinematic_fixtures import clip_paths, train_tiny_dual
-from core.jobs import Budget, read_progress, read_status, run_training
+from core.jobs import Budget, load_checkpoint, read_progress, read_status, run_training
 from core.ppo import ppo_config
 from core.ray_cluster import runtime_env
 from core.sampling import EnvShards, SamplerConfig
@@ -175,3 +175,21 @@ def test_batch_bake_crowd_spreads_characters_over_the_cluster(dual_job, tmp_path
     summary = json.loads(next(s for s in lines if s.startswith("[rfc] crowd {")).split("crowd ", 1)[1])
     assert summary["characters"] == 3 and summary["ray_address"] == address and not summary["errors"]
     assert (tmp_path / "crowd.blend").exists()
+
+
+def test_batch_train_runs_its_environments_on_the_cluster(tmp_path):
+    from blender.runner import BPY_PYTHON
+
+    address = ray.get_runtime_context().gcs_address
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
+    job = tmp_path / "job"
+    proc = subprocess.run([BPY_PYTHON, str(ROOT / "rfc_blender" / "batch.py"), "import",
+                           str(mocap("cmu/amc/05_06.amc")), "--asf", str(mocap("cmu/asf/08.asf")), "+", "train",
+                           "--iterations", "1", "--tiny", "--job-dir", str(job), "--ray-address", address,
+                           "--ray-workers", "2"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    saved = json.loads((job / "config.json").read_text())
+    assert saved["sampler"]["backend"] == "ray" and saved["sampler"]["workers"] == 2
+    assert saved["sampler"]["address"] == address
+    assert read_status(job)["state"] == "done" and len(read_progress(job)) == 1
+    assert len(load_checkpoint(job)[2]["workers"]) == 2
