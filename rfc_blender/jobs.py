@@ -53,6 +53,8 @@ print("RFC_ENV " + json.dumps(out))
 REQUIRED = ("numpy", "mujoco", "torch")
 PINS = {"mujoco": "3.3.7", "torch": "2.13.0", "numpy": "1.26.4"}
 """The versions the engine is tested with (requirements.txt)."""
+RAY_PIN = {"ray": "2.61.0"}
+"""The optional Ray extra (requirements-ray.txt): installed too when a Ray Cluster is set."""
 
 _check_cache = {}
 

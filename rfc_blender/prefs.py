@@ -104,9 +104,15 @@ def check_environment(context=None):
 
 # ---------------------------------------------------------------------------- installing
 
+def default_packages(context=None):
+    """The pinned engine dependencies, plus Ray when the preferences name a Ray Cluster."""
+    pins = dict(jobs.PINS, **(jobs.RAY_PIN if (getattr(get(context), "ray_address", "") or "").strip() else {}))
+    return [f"{m}=={v}" for m, v in pins.items()]
+
+
 def install_commands(venv, packages=None, wheel_dir="", dry_run=False, base_python=None):
     """The two commands (create the venv, pip install the pins) as argument lists (no shell)."""
-    packages = list(packages or [f"{m}=={v}" for m, v in jobs.PINS.items()])
+    packages = list(packages or default_packages())
     py = jobs.venv_python(venv)
     pip = [py, "-m", "pip", "install", "--disable-pip-version-check"]
     if wheel_dir:
@@ -176,7 +182,7 @@ class RFC_OT_check_environment(bpy.types.Operator):
 
 
 class RFC_OT_install_environment(bpy.types.Operator):
-    """Create a Python environment in the extension's user folder and install the pinned mujoco, torch and numpy"""
+    """Create a Python environment in the extension's user folder and install the pinned mujoco, torch and numpy (and Ray when a Ray Cluster is set)"""
 
     bl_idname = "rfc.install_environment"
     bl_label = "Install Training Environment"
@@ -192,7 +198,7 @@ class RFC_OT_install_environment(bpy.types.Operator):
         if refusal:
             self.report({"ERROR"}, refusal)
             return {"CANCELLED"}
-        packages = self.packages.split() or None
+        packages = self.packages.split() or default_packages(context)
         if bpy.app.background:  # no timers: install now
             INSTALL.update(state="running")
             ok, message, log = run_install(venv_dir(), packages, wheel_dir, self.dry_run)
@@ -203,7 +209,7 @@ class RFC_OT_install_environment(bpy.types.Operator):
             self.report({"WARNING"}, "an installation is already running")
             return {"CANCELLED"}
         bpy.app.timers.register(_install_poll, first_interval=1.0)
-        self.report({"INFO"}, f"installing {' '.join(packages or jobs.PINS)} into {venv_dir()} (this takes minutes)")
+        self.report({"INFO"}, f"installing {' '.join(packages)} into {venv_dir()} (this takes minutes)")
         return {"FINISHED"}
 
 

@@ -34,4 +34,5 @@ def test_check_and_install_environment(tmp_path):
     assert not check["ok"] and check["missing"] == ["numpy", "mujoco", "torch"]
     assert "lacks numpy, mujoco, torch" in check["message"] and "mujoco==3.3.7" in check["message"]
     assert out["commands"][-3:] == ["mujoco==3.3.7", "torch==2.13.0", "numpy==1.26.4"]
+    assert out["commands_ray"][-4:] == ["mujoco==3.3.7", "torch==2.13.0", "numpy==1.26.4", "ray==2.61.0"]
     assert ["--no-index", "--find-links", "/w"] == out["commands"][5:8] and "--dry-run" in out["commands"]

@@ -42,6 +42,9 @@ def main(wheel_dir):
     prefs.FALLBACK.python_path = venv_py
     out["venv_check"] = prefs.check_environment()
     out["commands"] = prefs.install_commands("/v", wheel_dir="/w", dry_run=True)[1]
+    prefs.FALLBACK.ray_address = "auto"
+    out["commands_ray"] = prefs.install_commands("/v", dry_run=True)[1]
+    prefs.FALLBACK.ray_address = ""
     common.result(**out)
 
 
