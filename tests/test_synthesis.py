@@ -23,7 +23,12 @@ def test_dual_env_tracks_forecasts_in_segments(dual_job):
     obs = env.reset(seed=3)
     hold = np.zeros((2, env.act_dim))
     hold[:, env.nh + 2] = 1.0  # one body weight upwards: the humanoid stays up for the whole segment
-    assert obs.shape == (2, env.obs_dim) and env.obs_dim == 1 + 4 + 2 * env.nh + 6 + 1 + env.nh + 4
+    zd = problem.forecaster.z_dim
+    assert zd == 8  # the tiny CVAE's latent size
+    assert obs.shape == (2, env.obs_dim) and env.obs_dim == 1 + 4 + 2 * env.nh + 6 + 1 + env.nh + 4 + zd
+    first_z = obs[:, -zd:].copy()
+    assert np.array_equal(first_z, env.z) and np.abs(first_z).max() > 0, "the state holds the forecast's z"
+    assert not np.allclose(first_z[0], first_z[1]), "each env's forecast has its own z"
     # The first target is the forecast's next frame: u = q_hat + du with du = 0.
     first_target = env._ref_targets().copy()
     assert np.allclose(first_target, env.seg["qpos"][:, 1, 7:])
@@ -38,6 +43,7 @@ def test_dual_env_tracks_forecasts_in_segments(dual_job):
     for i in np.flatnonzero(alive):
         assert env.k[i] == 0 and env.seg_count[i] == 1
         assert np.allclose(env.seg["qpos"][i, 0], env.datas[i].qpos)
+        assert np.array_equal(obs[i, -zd:], env.z[i]) and not np.allclose(env.z[i], first_z[i]), "a new z per segment"
 
 
 def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):

@@ -95,10 +95,12 @@ class CVAE(nn.Module):
         return loss, {"loss": loss.item(), "recon": recon.item(), "kl": kl.item()}
 
     @torch.no_grad()
-    def forecast(self, past, n_samples=1, generator=None):
-        """past (B, p, D) -> (n_samples, B, f, D), z ~ N(0, I) drawn from `generator`."""
+    def forecast(self, past, n_samples=1, generator=None, return_z=False):
+        """past (B, p, D) -> (n_samples, B, f, D), z ~ N(0, I) drawn from `generator`;
+        with return_z also the latent codes used, (n_samples, B, z_dim)."""
         b = past.shape[0]
         h_p = self.encode_past(past)
         z = torch.randn((n_samples * b, self.cfg.z_dim), generator=generator, dtype=past.dtype)
         rep = lambda t: t.repeat(n_samples, *([1] * (t.dim() - 1)))  # noqa: E731
-        return self.decode(rep(past), z, rep(h_p)).reshape(n_samples, b, self.future, self.dim)
+        out = self.decode(rep(past), z, rep(h_p)).reshape(n_samples, b, self.future, self.dim)
+        return (out, z.reshape(n_samples, b, -1)) if return_z else out

@@ -78,15 +78,27 @@ class Forecaster:
         self.past, self.future = model.past, model.future
         self.stochastic = bool(model.stochastic)
         self.layout = PoseLayout.for_dim(model.dim)
+        self.z_dim = int(model.cfg.z_dim) if self.stochastic else 0
+        """Size of the latent code z of a forecast (the CVAE's; 0 for deterministic models)."""
 
-    def __call__(self, past_feats, n_samples=1, seed=0, chunk=512):
+    def __call__(self, past_feats, n_samples=1, seed=0, chunk=512, return_z=False):
         """past_feats (B, p, D) -> (S, B, f, D) features; S = n_samples if stochastic else 1.
-        Reproducible per seed; different seeds give different samples (stochastic models)."""
+        Reproducible per seed; different seeds give different samples (stochastic models).
+        return_z: also the latent codes the forecasts were decoded from, (S, B, z_dim)."""
         g = torch.Generator().manual_seed(int(seed))
         x = torch.from_numpy(self.normalizer.encode(np.asarray(past_feats, np.float32)).astype(np.float32))
         n = n_samples if self.stochastic else 1
-        outs = [self.model.forecast(x[i:i + chunk], n, g).numpy() for i in range(0, x.shape[0], chunk)]
-        return self.normalizer.decode(np.concatenate(outs, axis=1))
+        outs, zs = [], []
+        for i in range(0, x.shape[0], chunk):
+            if self.stochastic:
+                out, z = self.model.forecast(x[i:i + chunk], n, g, return_z=True)
+            else:
+                out = self.model.forecast(x[i:i + chunk], n, g)
+                z = torch.zeros((n, out.shape[1], 0))
+            outs.append(out.numpy())
+            zs.append(z.numpy())
+        feats = self.normalizer.decode(np.concatenate(outs, axis=1))
+        return (feats, np.concatenate(zs, axis=1)) if return_z else feats
 
 
 def load_forecaster(path):

@@ -7,7 +7,9 @@ every f steps the next forecast starts from the *simulated* past, n segments per
 imitation env's 'reference' action base) plus the residual forces. The observation is the
 imitation env's (humanoid state, phase in the segment) plus the reference state: the next
 forecast frame's hinge angles relative to the current ones, its root height, and its root
-position relative to the humanoid's, in the heading frame.
+position relative to the humanoid's, in the heading frame; and the latent code z the
+segment's forecast was decoded from (Alg. 1: the state holds x_t, x-hat_t and z), so the
+policy knows which of the CVAE's futures it is tracking.
 """
 import mujoco
 import numpy as np
@@ -44,7 +46,8 @@ class DualEnv(ImitationEnv):
         self.k = np.zeros(n, dtype=int)
         self.seg_count = np.zeros(n, dtype=int)
         self.scratch = mujoco.MjData(self.model)
-        self.obs_dim += self.nh + 4
+        self.z = np.zeros((n, forecaster.z_dim))
+        self.obs_dim += self.nh + 4 + forecaster.z_dim
         self.forecast_seed = int(seed) * 1_000_003
         self._pending = []
 
@@ -75,7 +78,8 @@ class DualEnv(ImitationEnv):
         fps = self.clips.fps
         past = np.stack([features(self.history[i], fps) for i in envs]).astype(np.float32)
         self.forecast_seed += 1
-        feats = self.forecaster(past, 1, seed=self.forecast_seed)[0]  # (B, f, D)
+        feats, z = self.forecaster(past, 1, seed=self.forecast_seed, return_z=True)
+        feats, self.z[envs] = feats[0], z[0]  # (B, f, D), (B, z_dim)
         for b, i in enumerate(envs):
             xy, h = root_start(self.history[i, -1])
             q = to_qpos(feats[b], fps, xy, h)
@@ -128,7 +132,7 @@ class DualEnv(ImitationEnv):
         target = self.seg["qpos"][n, np.minimum(self.k + 1, self.future)]
         head = heading_quat(s["qpos"][:, 3:7])
         offset = inverse_rotate(head, target[:, :3] - s["qpos"][:, :3])
-        return np.concatenate([base, target[:, 7:] - s["qpos"][:, 7:], target[:, 2:3], offset], axis=1)
+        return np.concatenate([base, target[:, 7:] - s["qpos"][:, 7:], target[:, 2:3], offset, self.z], axis=1)
 
     def reset(self, seed=None):
         if seed is not None:
