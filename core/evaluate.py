@@ -121,6 +121,7 @@ def evaluate_job(job_dir):
     clip, hum, ref = build_problem(job)
     policy = load_policy(job_dir)
     env = make_env(job, hum, ref, num_envs=1, num_threads=1, init_noise=0.0)
+    policy.check_fits(env, job_dir)
     run = play(env, policy)
     metrics = metrics_of(run, ref, hum.mass_kg)
     arrays = {k: v for k, v in run.items() if k not in ("fall_frame", "penetration")}

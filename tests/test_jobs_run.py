@@ -152,3 +152,13 @@ def test_stop_inside_an_iteration_keeps_policy_equal_to_checkpoint(tmp_path):
     ppo = PPO(env.obs_dim, env.act_dim, CFG)
     col = Collector(env, ppo)
     assert ppo.update(col.collect(32), should_stop=lambda: True) is None
+
+
+def test_a_policy_that_does_not_fit_the_environment_is_refused(tmp_path):
+    run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path)
+    policy = load_policy(tmp_path)
+    assert policy.check_fits(PointMassEnv(), "job") is policy
+    wider = PointMassEnv()
+    wider.obs_dim += 8  # e.g. a state that has grown since the job was trained
+    with pytest.raises(ConfigError, match="job: the policy was trained with observations of size 4 .* has 12"):
+        policy.check_fits(wider, "job")

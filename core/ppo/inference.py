@@ -7,6 +7,7 @@
 import numpy as np
 import torch
 
+from ..config_util import ConfigError
 from .networks import GaussianPolicy
 from .normalizer import RunningNormalizer
 
@@ -36,6 +37,16 @@ class InferencePolicy:
         obs = np.asarray(obs)
         x = torch.as_tensor(self.normalizer(obs.reshape(-1, self.meta["obs_dim"])), dtype=torch.float32)
         return self.policy(x).numpy().reshape(obs.shape[:-1] + (self.meta["act_dim"],))
+
+    def check_fits(self, env, where):
+        """ConfigError naming `where` unless this policy's observation and action sizes are the env's
+        (a job trained by an older version, whose state has changed since, must be trained again)."""
+        have = (self.meta["obs_dim"], self.meta["act_dim"])
+        if have != (env.obs_dim, env.act_dim):
+            raise ConfigError(f"{where}: the policy was trained with observations of size {have[0]} and actions of "
+                             f"size {have[1]}, this version's environment has {env.obs_dim} and {env.act_dim}: "
+                             "train the job again")
+        return self
 
     def state_dict(self):
         return {"policy": self.policy.state_dict(), "normalizer": self.normalizer.state_dict()}

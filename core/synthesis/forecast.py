@@ -28,6 +28,7 @@ def physics_forecaster(job_dir, batch=BATCH):
     problem = build_dual(job)
     policy = load_policy(job_dir)
     env = make_dual_env(job, problem, num_envs=batch, segments=1, num_threads=job.env.num_threads, init_noise=0.0)
+    policy.check_fits(env, job_dir)
     env.auto_reset = False
     f, nh = env.future, env.nh
 

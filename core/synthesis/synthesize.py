@@ -47,6 +47,7 @@ def synthesize(synthesizer, seconds, seed=0, progress=None):
         synthesizer = load_synthesizer(synthesizer)
     job, problem, policy = synthesizer.job, synthesizer.problem, synthesizer.policy
     env = make_dual_env(job, problem, num_envs=1, segments=0, seed=seed, num_threads=1, init_noise=0.0)
+    policy.check_fits(env, "the synthesizer's control policy")
     env.auto_reset = False
     obs = env.reset(seed=seed)[0]
     rec = Recorder(env)
