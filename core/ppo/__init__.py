@@ -2,6 +2,7 @@
 
     config.py     PPOConfig, ppo_config(preset, **overrides), PRESETS ("paper", "fast")
     networks.py   GaussianPolicy (fixed log std), ValueNet, mlp
+    acting.py     Acting: act/value of the Collector's agent protocol (learner and sampling workers)
     normalizer.py RunningNormalizer (batched Welford/Chan, clip, state_dict)
     gae.py        gae(rewards, values, dones, truncated, terminal_values, last_values, gamma, lam)
     losses.py     clipped_surrogate, value_loss

@@ -16,6 +16,7 @@ import math
 import numpy as np
 import torch
 
+from .acting import Acting
 from .config import PPOConfig
 from .gae import gae
 from .losses import clipped_surrogate, value_loss
@@ -23,7 +24,7 @@ from .networks import GaussianPolicy, ValueNet
 from .normalizer import RunningNormalizer
 
 
-class PPO:
+class PPO(Acting):
     """Separate Adam optimizers for policy and value (different learning rates, as in the
     paper); each minibatch takes one step of each."""
 
@@ -47,18 +48,6 @@ class PPO:
         return max(1, math.ceil(self.config.samples_per_iter / num_envs))
 
     # --- acting -----------------------------------------------------------------------------
-
-    @torch.no_grad()
-    def act(self, obs_norm):
-        """Normalized obs (N, obs_dim) -> sampled actions (N, act_dim) float32, logp (N,), values (N,)."""
-        obs = torch.as_tensor(obs_norm, dtype=torch.float32)
-        actions, logp = self.policy.sample(obs, self.generator)
-        return actions.numpy(), logp.numpy().astype(np.float64), self.value_net(obs).numpy().astype(np.float64)
-
-    @torch.no_grad()
-    def value(self, obs_norm):
-        """Normalized obs (B, obs_dim) -> V (B,) float64."""
-        return self.value_net(torch.as_tensor(obs_norm, dtype=torch.float32)).numpy().astype(np.float64)
 
     @torch.no_grad()
     def mean_action(self, obs):

@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 import torch
 
+from ..ppo.acting import Acting
 from ..ppo.networks import GaussianPolicy, ValueNet
 from ..ppo.normalizer import RunningNormalizer
 from ..ppo.rollout import Collector, Rollout
@@ -74,8 +75,9 @@ class _TrackingNormalizer(RunningNormalizer):
         self.fresh.update(x)
 
 
-class RolloutWorker:
-    """A shard's VecEnv, a policy/value copy and its own noise stream; Collector semantics."""
+class RolloutWorker(Acting):
+    """A shard's VecEnv, a policy/value copy and its own noise stream; Collector semantics
+    (act and value, the Collector's agent protocol, come from Acting)."""
 
     def __init__(self, env_factory, shard, workers, ppo_config, num_threads=None):
         """env_factory: EnvShards, or a plain () -> VecEnv when there is a single worker."""
@@ -103,18 +105,6 @@ class RolloutWorker:
         """What the learner needs to build its networks: obs_dim, act_dim, num_envs, log_std."""
         log_std = None if self.log_std is None else np.asarray(self.log_std, dtype=np.float64).tolist()
         return {"obs_dim": self.obs_dim, "act_dim": self.act_dim, "num_envs": self.num_envs, "log_std": log_std}
-
-    # --- the Collector's agent protocol -----------------------------------------------------
-
-    @torch.no_grad()
-    def act(self, obs_norm):
-        obs = torch.as_tensor(obs_norm, dtype=torch.float32)
-        actions, logp = self.policy.sample(obs, self.generator)
-        return actions.numpy(), logp.numpy().astype(np.float64), self.value_net(obs).numpy().astype(np.float64)
-
-    @torch.no_grad()
-    def value(self, obs_norm):
-        return self.value_net(torch.as_tensor(obs_norm, dtype=torch.float32)).numpy().astype(np.float64)
 
     # --- sampling ---------------------------------------------------------------------------
 
