@@ -290,8 +290,8 @@ class CrowdBake:
         return min(1.0, (0.75 * synth + 0.25 * self.baked) / self.count)
 
     def status_text(self):
-        return (f"RFC crowd: synthesized {len(self.pool.finished)}/{self.count} ({len(self.pool.running)} running), "
-                f"baked {self.baked}/{self.count}")
+        where = f"on Ray {self.ray_address}" if self.ray_address else f"{len(self.pool.running)} running"
+        return f"RFC crowd: synthesized {len(self.pool.finished)}/{self.count} ({where}), baked {self.baked}/{self.count}"
 
     def step(self):
         """Start/reap synthesis workers and bake what finished; True when the crowd is complete."""
