@@ -14,6 +14,10 @@ Each round is one PPO iteration's collection (samples_per_iter steps; no update,
 figure is the sampler's); samples per second = all samples of a setting over all its rounds.
 The overhead ratio is ray 2 / local 1 on this 2-core machine: both use both cores, so it is
 what Ray costs (serialization, scheduling, one process per actor), not what it gains.
+Last, a model of N machines like this one: the collection divides over the nodes, the PPO
+update (on the learner, serial) and Ray's per-iteration cost do not (Amdahl); the fast
+preset's small batches make the update a large share, so larger samples_per_iter (the
+paper's 50,000) is what lets a cluster pay off.
 
 Run: .venv/bin/python bench/bench_ray.py [--rounds 6] [--samples 4096] [--envs 32]
 """
@@ -74,6 +78,22 @@ def main():
         print(f"{name:10s} {rate[name]:10.0f} {np.median(ts):15.3f}")
     print(f"\nratio ray 2 / local 1: {rate['ray 2'] / rate['local 1']:.2f}")
     print(f"ratio ray 2 / local 2: {rate['ray 2'] / rate['local 2']:.2f}")
+    # Across N nodes (a model from these figures, not a measurement): sampling divides over the
+    # nodes, the PPO update stays on the learner (serial), Ray's per-iteration cost stays.
+    learner = learners["local 1"]
+    updates = []
+    for _ in range(3):
+        t = time.perf_counter()
+        learner.update(r)
+        updates.append(time.perf_counter() - t)
+    t_collect, t_update = float(np.median(times["local 1"])), float(np.median(updates))
+    t_overhead = max(0.0, float(np.median(times["ray 2"])) - t_collect)
+    print(f"\nper iteration: collect {t_collect:.2f} s (local 1), PPO update {t_update:.2f} s, "
+          f"Ray overhead {t_overhead:.2f} s")
+    print("expected speed-up with N machines like this one (collect / N + update + overhead):")
+    for n in (1, 2, 4, 8, 16):
+        speedup = (t_collect + t_update) / (t_collect / n + t_update + t_overhead)
+        print(f"  N = {n:2d}: {speedup:4.1f}x")
     for s in samplers.values():
         s.close()
     ray.shutdown()
