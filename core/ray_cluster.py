@@ -1,12 +1,15 @@
 """Joining a Ray cluster (optional: `pip install -r requirements-ray.txt`).
 
     ray = connect("auto")            # the cluster `ray start --head` made; see README
-    opts = actor_options(cpus=1)     # ship this project's `core` package to the workers
+    opts = actor_options(cpus=1)     # CPUs per sampling actor
 
 Used by the Ray sampler (training) and the crowd's Ray tasks. Nothing here runs unless a
 job asks for Ray; without Ray installed the local backend works as before.
 """
 import os
+import socket
+
+from .config_util import ConfigError
 
 INSTALL_HINT = "install the optional Ray extra: pip install -r requirements-ray.txt (ray==2.61.0)"
 
@@ -16,7 +19,7 @@ def require_ray():
     try:
         import ray
     except ImportError:
-        raise RuntimeError(f"this job uses the Ray backend but Ray is not installed: {INSTALL_HINT}") from None
+        raise ConfigError(f"this job uses the Ray backend but Ray is not installed: {INSTALL_HINT}") from None
     return ray
 
 
@@ -29,13 +32,30 @@ def connect(address=None):
     if ray.is_initialized():
         return ray
     address = address or os.environ.get("RAY_ADDRESS") or None
+    _check_reachable(address)
     try:
         ray.init(address=address, runtime_env=runtime_env(), include_dashboard=False, log_to_driver=False,
                  configure_logging=False)
     except ConnectionError as e:
-        raise RuntimeError(f"cannot reach the Ray cluster at {address!r}: {e} (start it with `ray start --head`, "
+        raise ConfigError(f"cannot reach the Ray cluster at {address!r}: {e} (start it with `ray start --head`, "
                            "see README, or leave sampler.address empty for a private instance)") from None
     return ray
+
+
+def _check_reachable(address, timeout_s=5.0):
+    """A quick TCP check of a HOST:PORT or ray://HOST:PORT address: ray.init itself waits
+    minutes on an address where nothing listens."""
+    if not address or address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[-1].rsplit("/", 1)[0]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ConfigError(f"Ray cluster address {address!r}: expected auto, HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as e:
+        raise ConfigError(f"cannot reach the Ray cluster at {address!r} ({e.strerror or e}): start it with "
+                           "`ray start --head` (README, 'Scaling out on Ray') or fix the address") from None
 
 
 def runtime_env():

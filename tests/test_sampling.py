@@ -13,6 +13,7 @@ from core.ppo import PPO, Collector, RunningNormalizer, ppo_config
 from core.ppo.rollout import Rollout
 from core.sampling import EnvShards, SamplerConfig, make_sampler, merge_rollouts
 from core.training import resolve
+from conftest import mocap
 from toy_env import TOY_PPO, PointMassEnv
 
 CFG = ppo_config("fast", **TOY_PPO)
@@ -142,7 +143,7 @@ print(run_training(shards, ppo_config("fast", **TOY_PPO), Budget(iterations=1), 
 try:
     run_training(shards, ppo_config("fast", **TOY_PPO), Budget(iterations=1), sys.argv[1] + "/r",
                  sampler=SamplerConfig(backend="ray"))
-except RuntimeError as e:
+except ValueError as e:  # ConfigError
     print("ERROR", e)
 """
     out = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True, timeout=120)
@@ -156,7 +157,6 @@ except RuntimeError as e:
 def test_humanoid_pickles_for_remote_workers():
     import pickle
 
-    from conftest import mocap
     from core.training import build_problem, env_shards
 
     job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
@@ -169,3 +169,18 @@ def test_humanoid_pickles_for_remote_workers():
     act = np.full((2, a.act_dim), 0.1)
     np.testing.assert_array_equal(oa, ob)
     np.testing.assert_array_equal(a.step(act)[0], b.step(act)[0])
+
+
+def test_an_unreachable_ray_cluster_is_a_clear_error_not_a_hang(tmp_path):
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = subprocess.run([sys.executable, "-m", "core", "train", "--clip", str(mocap("cmu/amc/05_06.amc")),
+                          "--asf", str(mocap("cmu/asf/08.asf")), "--iterations", "1", "--backend", "ray",
+                          "--ray-address", f"127.0.0.1:{port}", "--job-dir", str(tmp_path / "job")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1 and "Traceback" not in out.stderr, out.stderr[-2000:]
+    assert f"cannot reach the Ray cluster at '127.0.0.1:{port}'" in out.stderr and "ray start --head" in out.stderr
+    assert json.load(open(tmp_path / "job" / "status.json"))["state"] == "failed"
