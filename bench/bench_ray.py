@@ -33,7 +33,7 @@ import ray  # noqa: E402
 
 from core.cli import default_mocap_dir  # noqa: E402
 from core.ppo.trainer import PPO  # noqa: E402
-from core.ray_cluster import runtime_env  # noqa: E402
+from core.ray_cluster import init_local  # noqa: E402
 from core.sampling import SamplerConfig, make_sampler  # noqa: E402
 from core.training import build_problem, env_shards, resolve  # noqa: E402
 
@@ -50,7 +50,7 @@ def main():
     clip, hum, ref = build_problem(job)
     shards = env_shards(job, hum, ref)
     t = time.perf_counter()
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
+    init_local(num_cpus=2)
     print(f"ray.init: {time.perf_counter() - t:.1f} s")
     settings = {"local 1": SamplerConfig(), "local 2": SamplerConfig(workers=2),
                 "ray 2": SamplerConfig(backend="ray", workers=2)}

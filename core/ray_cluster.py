@@ -34,11 +34,26 @@ def connect(address=None):
     address = address or os.environ.get("RAY_ADDRESS") or None
     _check_reachable(address)
     try:
-        ray.init(address=address, runtime_env=runtime_env(), include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
+        if address is None:
+            init_local()
+        else:
+            ray.init(address=address, runtime_env=runtime_env(), include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
     except ConnectionError as e:
         raise ConfigError(f"cannot reach the Ray cluster at {address!r}: {e} (start it with `ray start --head`, "
                            "see README, or leave sampler.address empty for a private instance)") from None
+    return ray
+
+
+def init_local(num_cpus=None, **kwargs):
+    """Start a private Ray instance on this machine (the tests' ray.init(num_cpus=2), a job with
+    no cluster address). Its workers run at the training process's priority: Ray's default
+    nice 15 let any other busy process starve them (actors took 40 s to start on a loaded box,
+    and the local/Ray comparison measured the nice level, not Ray)."""
+    ray = require_ray()
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    ray.init(num_cpus=num_cpus, runtime_env=runtime_env(), include_dashboard=False, log_to_driver=False,
+             configure_logging=False, **kwargs)
     return ray
 
 

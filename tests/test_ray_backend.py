@@ -18,7 +18,7 @@ from conftest import ROOT, mocap
 from kinematic_fixtures import clip_paths, train_tiny_dual
 from core.jobs import Budget, load_checkpoint, read_progress, read_status, run_training
 from core.ppo import ppo_config
-from core.ray_cluster import runtime_env
+from core.ray_cluster import init_local
 from core.sampling import EnvShards, SamplerConfig
 from core.training import build_problem, env_shards, resolve
 from toy_env import TOY_PPO, LosesWorkerOnce, PointMassEnv
@@ -30,8 +30,7 @@ TIMING = {"wall_s", "time", "steps_per_s", "eta_s", "rollout_s", "update_s"}
 @pytest.fixture(scope="module", autouse=True)
 def cluster():
     cloudpickle.register_pickle_by_value(toy_env)  # the tests' env is not installed on the workers
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, object_store_memory=300 * 2**20,
-             runtime_env=runtime_env())
+    init_local(num_cpus=2, object_store_memory=300 * 2**20)
     yield
     ray.shutdown()
 
@@ -59,6 +58,13 @@ def test_ray_trains_the_toy_task_like_the_local_backend(tmp_path):
         assert (res.state, res.samples) == ("done", 3 * 512)
     assert numbers(tmp_path / "local") == numbers(tmp_path / "ray")  # same code, same streams: bit for bit
     assert_same_policy(tmp_path / "local", tmp_path / "ray")
+    # A job moves between backends on resume: from the cluster to this machine and back.
+    res = run_training(shards, CFG, Budget(iterations=4), tmp_path / "ray", resume=True,
+                       sampler=SamplerConfig(backend="local", workers=2))
+    res = run_training(shards, CFG, Budget(iterations=5), tmp_path / "ray", resume=True,
+                       sampler=SamplerConfig(backend="ray", workers=2))
+    assert (res.iteration, res.samples) == (5, 5 * 512)
+    assert [r["iteration"] for r in read_progress(tmp_path / "ray")] == [1, 2, 3, 4, 5]
 
 
 def test_ray_humanoid_iteration_matches_local(tmp_path):
