@@ -471,6 +471,9 @@ class JobInfo:
             bits.append(f"ETA {format_seconds(eta)}")
         if evaluating(self.job_dir):
             bits.append("evaluating")
+        sampler = (self.config or {}).get("sampler") or {}
+        if sampler.get("backend") == "ray":
+            bits.append(f"on Ray, {sampler.get('workers', 1)} workers")
         return ", ".join(bits)
 
 
