@@ -58,11 +58,20 @@ def test_round_trip_spinning_root_across_pi():
 
 def test_angle_errors_hand_case():
     true = np.zeros((1, 3, 2))  # 1 window, 3 future frames, 2 hinges
-    pred = np.array([[[[3.0, 4.0], [0.0, 1.0], [0.0, 2.0]]],  # distances 5, 1, 2
+    pred = np.array([[[[0.3, 0.4], [0.0, 1.0], [0.0, 2.0]]],  # distances 0.5, 1, 2
                      [[[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]]])  # distances 0, 0, 0
     mae, fae = angle_errors(pred, true)
-    assert mae == pytest.approx([(8 / 3 + 0) / 2])
+    assert mae == pytest.approx([(3.5 / 3 + 0) / 2])
     assert fae == pytest.approx([1.0])
+
+
+def test_angle_errors_wrap_around_pi():
+    """A hinge that turned past pi in the simulation is near the pose feature just past -pi."""
+    true = np.array([[[-np.pi + 0.05, 1.0]]])
+    pred = np.array([[[[np.pi - 0.05, 1.0 + 2 * np.pi]]]])
+    mae, fae = angle_errors(pred, true)
+    assert mae == pytest.approx([0.1]) and fae == pytest.approx([0.1])
+    assert diversity(np.stack([pred[0], pred[0] - 2 * np.pi])) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_zero_velocity_hand_case():

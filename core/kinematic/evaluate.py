@@ -24,9 +24,16 @@ from .dataset import Windows
 from .poses import HINGES_START
 
 
+def angle_difference(a, b):
+    """a - b for angles in radians, wrapped to [-pi, pi): a simulated hinge that has turned past
+    pi (qpos 3.2) is 0.08 rad from a pose feature of -3.08, not 6.2."""
+    return np.mod(np.asarray(a, np.float64) - np.asarray(b, np.float64) + np.pi, 2 * np.pi) - np.pi
+
+
 def angle_errors(pred, true):
-    """pred (S, B, f, n), true (B, f, n) hinge angles -> (mae (B,), fae (B,)), means over the S samples."""
-    d = np.linalg.norm(np.asarray(pred, np.float64) - np.asarray(true, np.float64)[None], axis=-1)  # (S, B, f)
+    """pred (S, B, f, n), true (B, f, n) hinge angles -> (mae (B,), fae (B,)), means over the S samples.
+    Per frame the error is the L2 norm over hinges of the wrapped angle differences."""
+    d = np.linalg.norm(angle_difference(pred, np.asarray(true)[None]), axis=-1)  # (S, B, f)
     return d.mean(axis=2).mean(axis=0), d[:, :, -1].mean(axis=0)
 
 
@@ -37,7 +44,7 @@ def diversity(pred):
     s = pred.shape[0]
     if s < 2:
         return 0.0
-    d = np.linalg.norm(pred[:, None] - pred[None], axis=-1)  # (S, S, B, f)
+    d = np.linalg.norm(angle_difference(pred[:, None], pred[None]), axis=-1)  # (S, S, B, f)
     return float(d.sum(axis=(0, 1)).mean() / (s * (s - 1)))
 
 
