@@ -1,7 +1,7 @@
 """A short real RFC training on the humanoid: the imitation return rises.
 
 Seeded and single-threaded in torch, so the numbers are the same on every run of the same
-machine and library versions; the margin is what ~60k samples of RFC-Implicit gave.
+machine and library versions; 24 iterations (~98k samples of RFC-Implicit) rise 7.4 -> 10.7 with the fast preset.
 """
 import json
 
@@ -17,7 +17,7 @@ def test_rfc_implicit_return_rises_on_ballet(tmp_path):
     job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
                    "env": {"num_envs": 32, "num_threads": 2}, "seed": 1})
     clip, hum, ref = build_problem(job)
-    result = run_training(lambda: make_env(job, hum, ref), job.ppo, Budget(iterations=16), tmp_path / "job",
+    result = run_training(lambda: make_env(job, hum, ref), job.ppo, Budget(iterations=24), tmp_path / "job",
                           job_config=job.identity())
     assert result.state == "done"
     recs = read_progress(tmp_path / "job")

@@ -95,7 +95,11 @@ PRESETS = {
         "epochs": 5,
         "policy_hidden": (256, 128),
         "value_hidden": (256, 128),
-        "policy_lr": 3e-4,
+        # 1e-4, not 3e-4 (measured on 05_06, 10 min, ~1.05 M samples, 1 sim thread): 3e-4 took
+        # too big policy steps (clip_frac 0.5-0.57, approx_kl climbing 0.05 -> 0.15) for no gain
+        # in return (38.9 against 39.8 and 36.5 for two seeds of 1e-4); 1e-4 keeps clip_frac
+        # 0.12-0.37 and approx_kl <= 0.04. 5e-5 (the paper's) learns too slowly at this budget.
+        "policy_lr": 1e-4,
         "value_lr": 1e-3,
         "max_grad_norm": 1.0,  # higher lr: clipping now matters, keep steps bounded
         # num_threads stays 1: on 2 cores shared with the simulator (and other jobs), two
