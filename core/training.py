@@ -7,7 +7,8 @@ The JSON config of a job (every key optional except `clip`; unknown keys are err
      "reward_preset": "ballet", "reward": {RewardConfig overrides},
      "ppo_preset": "fast", "ppo": {PPOConfig overrides},
      "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0,
-     "sampler": {"backend": "local" | "ray", "workers": 1, "address": null}}   (core.sampling)
+     "sampler": {"backend": "local" | "ray", "workers": 1, "address": null},   (core.sampling)
+     "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25}}   (core.mocap.repair)
 """
 import dataclasses
 import functools
@@ -18,12 +19,13 @@ from .config_util import ConfigError, from_dict, to_dict
 from .envs.config import EnvConfig, reward_config
 from .humanoid import HumanoidConfig
 from .jobs import Budget
+from .mocap.repair import RepairConfig
 from .ppo.config import ppo_config
 from .sampling import EnvShards, SamplerConfig
 from .sampling.config import RESUME_FREE
 
 TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward_preset", "reward",
-            "ppo_preset", "ppo", "budget", "seed", "sampler"}
+            "ppo_preset", "ppo", "budget", "seed", "sampler", "repair"}
 DEFAULT_BUDGET = {"minutes": 10.0}
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
@@ -47,6 +49,7 @@ class Job:
     budget: Budget
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
+    repair: RepairConfig = dataclasses.field(default_factory=RepairConfig)
 
     def to_dict(self):
         """The resolved config as plain JSON (every setting spelled out)."""
@@ -101,7 +104,8 @@ def resolve(raw, base_dir=None):
                reward=reward_config(raw.get("reward_preset", "ballet"), **reward),
                ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed,
-               sampler=from_dict(SamplerConfig, raw.get("sampler") or {}, "sampler"))
+               sampler=from_dict(SamplerConfig, raw.get("sampler") or {}, "sampler"),
+               repair=from_dict(RepairConfig, raw.get("repair") or {}, "repair"))
 
 
 def read_config_file(path):
@@ -118,17 +122,24 @@ def read_config_file(path):
 
 def build_problem(job):
     """(clip, humanoid, reference) of a job; bad files raise MocapFormatError, short clips ConfigError."""
+    return build_problem_with_repairs(job)[:3]
+
+
+def build_problem_with_repairs(job):
+    """(clip, humanoid, reference, [Repair]): the clip's glitches are repaired first (job.repair)."""
     from .humanoid import build
     from .mocap import load
+    from .mocap.repair import repair_glitches
     from .reference import make_reference
 
     clip = load(job.clip, asf=job.asf, up_axis=job.up_axis, units=job.units, fps=job.fps)
+    clip, repairs = repair_glitches(clip, job.repair)
     hum = build(clip, dataclasses.replace(job.humanoid))
     if clip.duration_s * job.env.policy_fps < MIN_FRAMES:
         raise ConfigError(f"{job.clip}: {clip.duration_s:.2f} s is too short to train on "
                           f"(needs at least {MIN_FRAMES / job.env.policy_fps:.2f} s)")
     ref = make_reference(clip, hum, job.env.policy_fps)
-    return clip, hum, ref
+    return clip, hum, ref, repairs
 
 
 def env_shards(job, humanoid, reference):

@@ -41,8 +41,11 @@ def test_train_then_evaluate(tmp_path):
     for key in ("samples", "wall_s", "imitation_return", "episode_len", "residual_force_mean", "steps_per_s", "eta_s"):
         assert key in recs[-1]
     assert json.loads((job / "status.json").read_text())["state"] == "done"
-    for name in ("config.json", "policy.pt", "checkpoint.pt", "reference.npz", "humanoid.xml"):
+    for name in ("config.json", "policy.pt", "checkpoint.pt", "reference.npz", "humanoid.xml", "repairs.json"):
         assert (job / name).exists(), name
+    repairs = json.loads((job / "repairs.json").read_text())
+    assert {"joint": "rfemur", "start": 165, "stop": 175} in [{k: r[k] for k in ("joint", "start", "stop")} for r in repairs]
+    assert "repaired 70 glitch(es)" in proc.stdout
     proc = core("evaluate", job, "--json")
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads(proc.stdout.strip().splitlines()[-1])

@@ -85,15 +85,19 @@ def raw_config(args):
 
 def run(args):
     from ..jobs import run_training
-    from ..training import build_problem, env_shards, resolve
+    from ..training import build_problem_with_repairs, env_shards, resolve
 
     job = resolve(raw_config(args))
     if args.print_config:
         print(json.dumps(job.to_dict(), indent=2))
         return 0
-    clip, hum, ref = build_problem(job)  # every input checked before the job dir is touched
+    clip, hum, ref, repairs = build_problem_with_repairs(job)  # every input checked before the job dir is touched
     os.makedirs(args.job_dir, exist_ok=True)
-    write_job_files(args.job_dir, job, hum, ref)
+    write_job_files(args.job_dir, job, hum, ref, repairs)
+    if repairs and not args.quiet:
+        joints = sorted({r.joint for r in repairs})
+        print(f"repaired {len(repairs)} glitch(es) of the clip in {', '.join(joints)} "
+              f"(joints turning faster than {job.repair.max_joint_speed_deg_s:g} deg/s; see repairs.json)", flush=True)
 
     def on_iteration(rec):
         if not args.quiet:
@@ -108,11 +112,13 @@ def run(args):
     return 0
 
 
-def write_job_files(job_dir, job, hum, ref):
-    """config.json, humanoid.xml and reference.npz, each written atomically."""
+def write_job_files(job_dir, job, hum, ref, repairs=()):
+    """config.json, humanoid.xml, reference.npz and repairs.json (the clip's repaired glitches),
+    each written atomically."""
     from ..jobs.files import atomic_write, write_json
 
     write_json(os.path.join(job_dir, "config.json"), job.to_dict())
+    write_json(os.path.join(job_dir, "repairs.json"), [r.to_dict() for r in repairs])
     xml = hum.to_xml()
     atomic_write(os.path.join(job_dir, "humanoid.xml"), lambda f: f.write(xml), mode="w")
     atomic_write(os.path.join(job_dir, "reference.npz"), ref.save)
