@@ -5,6 +5,7 @@ import pytest
 from conftest import mocap
 from core.config_util import ConfigError
 from core.mocap import load
+from core.mocap.clip import Clip, Motion
 from core.mocap.repair import RepairConfig, repair_glitches
 from core.training import resolve
 
@@ -15,6 +16,11 @@ def walk(tmp_path, frames=240, fps=120.0):
     path = tmp_path / "walk.bvh"
     write_walk_bvh(path, frames=frames, fps=fps)
     return load(path)
+
+
+def with_angles(clip, angles):
+    return Clip(clip.skeleton, Motion(angles, clip.motion.translations.copy()), clip.fps, clip.source, clip.up_axis,
+                clip.units, clip.scale)
 
 
 def local_steps_deg_s(clip):
@@ -31,13 +37,12 @@ def test_a_clean_clip_is_left_alone(tmp_path):
 
 def test_a_flip_is_blended_between_the_good_frames(tmp_path):
     clip = walk(tmp_path)
-    j = next(i for i, jt in enumerate(clip.skeleton.joints) if clip.skeleton.dof_slices[i].stop
-             - clip.skeleton.dof_slices[i].start == 3 and i > 0)
+    sl = clip.skeleton.dof_slices
+    j = next(i for i in range(1, len(sl)) if sl[i].stop - sl[i].start == 3)  # a ball joint
     dofs = clip.skeleton.dof_slices[j]
     broken_angles = clip.motion.angles.copy()
     broken_angles[100:106, dofs.start] += np.pi  # a 180 degree flip for 6 frames (50 ms)
-    broken = type(clip)(clip.skeleton, type(clip.motion)(broken_angles, clip.motion.translations.copy()), clip.fps,
-                        clip.source, clip.up_axis, clip.units, clip.scale)
+    broken = with_angles(clip, broken_angles)
     repaired, repairs = repair_glitches(broken)
     assert [(r.joint, r.start, r.stop) for r in repairs] == [(clip.skeleton.joints[j].name, 100, 106)]
     assert repairs[0].peak_deg_s > 10_000
@@ -55,11 +60,10 @@ def test_a_flip_is_blended_between_the_good_frames(tmp_path):
 
 def test_a_jump_longer_than_the_gap_is_real_motion(tmp_path):
     clip = walk(tmp_path)
-    j, dofs = 1, clip.skeleton.dof_slices[1]
+    dofs = clip.skeleton.dof_slices[1]
     angles = clip.motion.angles.copy()
     angles[100:, dofs.start] += 1.0  # a sudden lasting change: not a glitch we can undo
-    clip2 = type(clip)(clip.skeleton, type(clip.motion)(angles, clip.motion.translations.copy()), clip.fps,
-                       clip.source, clip.up_axis, clip.units, clip.scale)
+    clip2 = with_angles(clip, angles)
     _, repairs = repair_glitches(clip2, RepairConfig(max_gap_s=0.1))
     assert all(r.stop - r.start <= 12 for r in repairs)
     repaired, _ = repair_glitches(clip2, RepairConfig(max_gap_s=0.1))
