@@ -21,8 +21,8 @@ Stopping:
 Resuming with a changed PPO config or job_config is refused (ConfigError naming the
 changed keys); the budget may change (e.g. to train longer). A resume with no checkpoint
 yet (killed while starting) starts from scratch. Env episodes restart on resume (the
-simulator state mid-episode is not checkpointed); the env's RNG continues via its
-state_dict.
+simulator state mid-episode is not checkpointed); each sampling worker's random streams
+(episodes, action noise) continue via the sampler's state_dict (core.sampling).
 """
 import dataclasses
 import os
@@ -106,40 +106,40 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     saved = _load_compatible(job_dir, cfg_hash, fingerprint) if resume else None
     if not resume and has_checkpoint(job_dir):
         raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
-    env = None  # the sampler: the envs of all its shards
+    sampling = None  # the Sampler: the environments of all its shards, wherever they run
     with StopFlag() as signal_flag:
         stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set
         st.write_status(job_dir, st.RUNNING, pid=os.getpid())
         try:
-            env = make_sampler(sampler, env_factory, ppo_config)
-            ppo = PPO(env.obs_dim, env.act_dim, ppo_config, log_std=env.log_std)
+            sampling = make_sampler(sampler, env_factory, ppo_config)
+            ppo = PPO(sampling.obs_dim, sampling.act_dim, ppo_config, log_std=sampling.log_std)
             if saved is not None:
                 meta, ppo_state, env_state = saved
                 ppo.load_state_dict(ppo_state)
-                env.load_state_dict(env_state)
+                sampling.load_state_dict(env_state)
                 iteration, samples, elapsed = meta["iteration"], meta["samples"], meta["elapsed_s"]
                 truncate_progress(job_dir, iteration)
-                env.reset(seed=None)  # new episodes, the envs' RNG streams continue
+                sampling.reset(seed=None)  # new episodes, the envs' RNG streams continue
             else:
                 iteration, samples, elapsed = 0, 0, 0.0
                 clear_progress(job_dir)
-                env.reset(seed=ppo_config.seed)
+                sampling.reset(seed=ppo_config.seed)
 
             def meta_now():
                 return {"iteration": iteration, "samples": samples, "elapsed_s": elapsed,
                         "config_hash": cfg_hash, "fingerprint": fingerprint,
-                        "obs_dim": env.obs_dim, "act_dim": env.act_dim, "num_envs": env.num_envs,
+                        "obs_dim": sampling.obs_dim, "act_dim": sampling.act_dim, "num_envs": sampling.num_envs,
                         "saved_at": st.now_iso()}
 
             if iteration == 0:
-                save_checkpoint(job_dir, ppo, env, meta_now())  # so a resume always has a start
-            T = ppo.rollout_length(env.num_envs)
+                save_checkpoint(job_dir, ppo, sampling, meta_now())  # so a resume always has a start
+            T = ppo.rollout_length(sampling.num_envs)
             aborted = False
             session_start, base_elapsed = time.monotonic(), elapsed
             while not budget.reached(iteration, samples, elapsed) and not stop():
                 t0 = time.monotonic()
-                restarts_before = env.worker_restarts
-                rollout = env.collect(ppo, T, should_stop=stop)
+                restarts_before = sampling.worker_restarts
+                rollout = sampling.collect(ppo, T, should_stop=stop)
                 if rollout is None:
                     aborted = True
                     break
@@ -154,11 +154,11 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                 elapsed = base_elapsed + (t2 - session_start)
                 record = _record(iteration, samples, elapsed, rollout, losses, t1 - t0, t2 - t1,
                                  budget.eta_s(iteration, samples, elapsed),
-                                 worker_restarts=env.worker_restarts - restarts_before)
+                                 worker_restarts=sampling.worker_restarts - restarts_before)
                 # Progress first, checkpoint second: a kill in between leaves a line newer
                 # than the checkpoint, which a resume drops (never a gap in the numbering).
                 append_progress(job_dir, record)
-                save_checkpoint(job_dir, ppo, env, meta_now())
+                save_checkpoint(job_dir, ppo, sampling, meta_now())
                 st.write_status(job_dir, st.RUNNING, iteration=iteration, samples=samples)
                 if on_iteration is not None:
                     on_iteration(record)
@@ -180,8 +180,8 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                             traceback=traceback.format_exc())
             raise
         finally:
-            if env is not None:
-                env.close()
+            if sampling is not None:
+                sampling.close()
 
 
 def _record(iteration, samples, elapsed, rollout, losses, rollout_s, update_s, eta_s, worker_restarts=0):
