@@ -20,18 +20,15 @@ class RaySampler(Sampler):
         self.env_factory = self.ray.put(env_factory)
         self._remote = self.ray.remote(RolloutWorker).options(**actor_options(config.cpus_per_worker))
         self.actors = [self._start(k) for k in range(config.workers)]
-        self._describe(self._get([a.spec.remote() for a in self.actors]))
+        self._describe(self.ray.get([a.spec.remote() for a in self.actors]))
         self.restarts_this_iteration = 0
 
     def _start(self, shard):
         return self._remote.remote(self.env_factory, shard, self.config.workers, self.ppo_config,
                                    num_threads=self.config.cpus_per_worker)
 
-    def _get(self, refs):
-        return self.ray.get(refs)
-
     def reset(self, seed=None):
-        self._get([a.reset.remote(seed) for a in self.actors])
+        self.ray.get([a.reset.remote(seed) for a in self.actors])
 
     def _replace(self, shard, error):
         """A new actor for `shard`, with its random streams of the start of the iteration."""
@@ -46,8 +43,8 @@ class RaySampler(Sampler):
             pass
         actor = self._start(shard)
         if self.worker_states[shard] is not None:
-            self._get(actor.load_state_dict.remote(self.worker_states[shard]))
-        self._get(actor.reset.remote(None))
+            self.ray.get(actor.load_state_dict.remote(self.worker_states[shard]))
+        self.ray.get(actor.reset.remote(None))
         self.actors[shard] = actor
         return actor
 
@@ -74,11 +71,11 @@ class RaySampler(Sampler):
 
     def _current_states(self):
         if any(s is None for s in self.worker_states):  # before the first iteration
-            return self._get([a.state_dict.remote() for a in self.actors])
+            return self.ray.get([a.state_dict.remote() for a in self.actors])
         return self.worker_states
 
     def _load_states(self, states):
-        self._get([a.load_state_dict.remote(s) for a, s in zip(self.actors, states)])
+        self.ray.get([a.load_state_dict.remote(s) for a, s in zip(self.actors, states)])
 
     def close(self):
         for a in self.actors:
@@ -87,8 +84,4 @@ class RaySampler(Sampler):
             except Exception:
                 pass
         self.actors = []
-
-    @property
-    def node_count(self):
-        return len({n["NodeID"] for n in self.ray.nodes() if n.get("Alive")})
 
