@@ -270,9 +270,7 @@ def run_command(session, args):
         print(f"[rfc] imported {os.path.basename(path)} as '{session.armature.name}' "
               f"({len(session.armature.data.bones)} bones)", flush=True)
     elif args.command == "train":
-        python = _python(args)
-        prefs.FALLBACK.threads = max(1, args.threads)
-        _use_ray_flags(prefs, args)
+        python = _training_settings(prefs, args)
         if args.resume:
             info = _resume(session, args, context, python)
         else:
@@ -391,9 +389,7 @@ def _synth_command(session, args):
 
     context = bpy.context
     if args.command == "train-synth":
-        python = _python(args)
-        prefs.FALLBACK.threads = max(1, args.threads)
-        _use_ray_flags(prefs, args)
+        python = _training_settings(prefs, args)
         if args.resume:
             info = _resume(session, args, context, python)
         else:
@@ -471,11 +467,14 @@ def _ray_training_flags(s):
     s.add_argument("--ray-workers", type=int, default=0, help="Ray actors the environments are split over")
 
 
-def _use_ray_flags(prefs, args):
-    """New jobs of this command train on Ray when both flags are given (the preferences' Ray fields)."""
+def _training_settings(prefs, args):
+    """The training interpreter of `train`/`train-synth`; their threads and Ray flags become the
+    preferences new jobs are made with (Ray when both --ray-address and --ray-workers are given)."""
     if bool(args.ray_address) != (args.ray_workers > 0):
         raise BatchError("give both --ray-address and --ray-workers N (or neither)")
+    prefs.FALLBACK.threads = max(1, args.threads)
     prefs.FALLBACK.ray_address, prefs.FALLBACK.ray_workers = args.ray_address, max(0, args.ray_workers)
+    return _python(args)
 
 
 def setup():
