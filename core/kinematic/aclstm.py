@@ -11,7 +11,7 @@ import dataclasses
 import torch
 from torch import nn
 
-from .layers import small_residual_
+from .layers import Autoregressive, small_residual_
 
 
 @dataclasses.dataclass
@@ -34,7 +34,7 @@ class ACLSTMConfig:
     """Max global gradient norm (0: no clipping)."""
 
 
-class ACLSTM(nn.Module):
+class ACLSTM(Autoregressive, nn.Module):
     stochastic = False
 
     def __init__(self, dim, past, future, cfg: ACLSTMConfig):
@@ -67,13 +67,3 @@ class ACLSTM(nn.Module):
         pred = torch.cat(preds, dim=1)
         loss = ((pred - window[:, 1:]) ** 2).sum(-1).mean()
         return loss, {"loss": loss.item()}
-
-    @torch.no_grad()
-    def forecast(self, past, n_samples=1, generator=None):
-        """past (B, p, D) -> (1, B, f, D) (deterministic: n_samples is ignored)."""
-        pred, state = self.step(past)
-        x, out = pred[:, -1:], [pred[:, -1:]]
-        for _ in range(self.future - 1):
-            x, state = self.step(x, state)
-            out.append(x)
-        return torch.cat(out, dim=1)[None]

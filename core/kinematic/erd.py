@@ -10,7 +10,7 @@ import dataclasses
 import torch
 from torch import nn
 
-from .layers import small_residual_
+from .layers import Autoregressive, small_residual_
 
 
 @dataclasses.dataclass
@@ -29,7 +29,7 @@ class ERDConfig:
     """Max global gradient norm (0: no clipping)."""
 
 
-class ERD(nn.Module):
+class ERD(Autoregressive, nn.Module):
     stochastic = False
 
     def __init__(self, dim, past, future, cfg: ERDConfig):
@@ -50,13 +50,3 @@ class ERD(nn.Module):
         pred, _ = self.step(window[:, :-1])
         loss = ((pred - window[:, 1:]) ** 2).sum(-1).mean()
         return loss, {"loss": loss.item()}
-
-    @torch.no_grad()
-    def forecast(self, past, n_samples=1, generator=None):
-        """past (B, p, D) -> (1, B, f, D) (deterministic: n_samples is ignored)."""
-        pred, state = self.step(past)
-        x, out = pred[:, -1:], [pred[:, -1:]]
-        for _ in range(self.future - 1):
-            x, state = self.step(x, state)
-            out.append(x)
-        return torch.cat(out, dim=1)[None]
