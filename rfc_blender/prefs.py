@@ -35,6 +35,16 @@ INSTALL = {"state": "idle", "log": "", "message": ""}
 """The running or last 'Install training environment' (written by its thread, read by a timer)."""
 
 
+def training_python(context=None, python=None):
+    """`python` if given, else the interpreter training would use; RuntimeError saying why there is none."""
+    if python:
+        return python
+    python, how = interpreter(context)
+    if python is None:
+        raise RuntimeError(how)
+    return python
+
+
 def sampler_section(context=None):
     """The `sampler` section new training jobs get: Ray when a cluster and workers are set, else None."""
     p = get(context)

@@ -52,10 +52,7 @@ def start_training(context, obj=None, actions=(), clips=(), asf="", minutes=10.0
                    mode="implicit", overrides=None, python=None, job_dir=None, name=None):
     """Export `actions` of armature `obj` (or take the motion files `clips`) into a new job and
     start its two-stage worker; returns the SynthJobInfo at once. Raises RuntimeError / ValueError."""
-    if python is None:
-        python, how = prefs.interpreter(context)
-        if python is None:
-            raise RuntimeError(how)
+    python = prefs.training_python(context, python)
     actions = [a for a in actions if a is not None]
     if not actions and not clips:
         raise ValueError("give the actions (or a folder of motion files) to learn from")
@@ -120,10 +117,7 @@ def bake_synthesis(context, job_dir, obj, seconds=10.0, seed=0, target="COPY", a
     """Synthesize `seconds` of new motion (seed) and bake it; returns (object, action, arrows, figures)."""
     if obj is None or obj.type != "ARMATURE":
         raise RuntimeError("select the armature to bake onto")
-    if python is None:
-        python, how = prefs.interpreter(context)
-        if python is None:
-            raise RuntimeError(how)
+    python = prefs.training_python(context, python)
     out, figures = synth_jobs.synthesize(python, job_dir, seconds, seed)
     dest, action, coll = bake_synthesized(context, job_dir, obj, out, seed, target, arrows, newtons_per_metre)
     figures["out"] = out
@@ -154,10 +148,7 @@ class SynthBake:
                  newtons_per_metre=bake.DEFAULT_N_PER_M, python=None):
         if obj is None or obj.type != "ARMATURE":
             raise RuntimeError("select the armature to bake onto")
-        if python is None:
-            python, how = prefs.interpreter(context)
-            if python is None:
-                raise RuntimeError(how)
+        python = prefs.training_python(context, python)
         self.context, self.job_dir, self.obj, self.seconds, self.seed = context, job_dir, obj, float(seconds), int(seed)
         self.target, self.arrows, self.newtons_per_metre = target, arrows, newtons_per_metre
         self.pool = synth_jobs.SynthPool(python, job_dir, [(self.seed, self.seconds)], workers=1)
@@ -252,10 +243,7 @@ class CrowdBake:
             raise RuntimeError("select the rig (an armature) to make the crowd of")
         if seconds <= 0:
             raise ValueError("the length must be positive")
-        if python is None:
-            python, how = prefs.interpreter(context)
-            if python is None:
-                raise RuntimeError(how)
+        python = prefs.training_python(context, python)
         self.context, self.rig, self.job_dir = context, rig, os.path.abspath(job_dir)
         self.count, self.seconds, self.arrows, self.newtons_per_metre = int(count), float(seconds), arrows, newtons_per_metre
         self.positions, self.facings = crowd_layout(self.count, layout, spacing, area, facing, seed)

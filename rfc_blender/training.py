@@ -162,10 +162,7 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
     it must not exist yet or be empty. from_file: train on the file an RFC-imported armature
     came from (whole, with its own joint layout) instead of exporting the armature's motion.
     """
-    if python is None:
-        python, how = prefs.interpreter(context)
-        if python is None:
-            raise RuntimeError(how)
+    python = prefs.training_python(context, python)
     if action is None and obj is not None and obj.animation_data:
         action = obj.animation_data.action
     unknown = [b for b in explicit_bodies if obj is not None and b not in obj.data.bones]
@@ -230,10 +227,7 @@ def _source_file(obj):
 
 
 def resume(context, info, python=None):
-    if python is None:
-        python, how = prefs.interpreter(context)
-        if python is None:
-            raise RuntimeError(how)
+    python = prefs.training_python(context, python)
     info.relaunch(python, threads=prefs.get(context).threads)
     info.refresh()
     info._watch = True

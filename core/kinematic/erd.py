@@ -7,7 +7,6 @@ x_{k+1} = x_k + dec(h) (as for every model here; the original ERD predicts the f
 """
 import dataclasses
 
-import torch
 from torch import nn
 
 from .layers import Autoregressive, small_residual_
