@@ -31,8 +31,19 @@ MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
 
 
+class JobMethods:
+    """What every training job config does: JSON out, and what a resume may not change."""
+
+    def to_dict(self):
+        """The resolved config as plain JSON (every setting spelled out)."""
+        return to_dict(self)
+
+    def identity(self):
+        return resume_identity(self)
+
+
 @dataclasses.dataclass
-class Job:
+class Job(JobMethods):
     """A fully resolved job config."""
 
     clip: str
@@ -50,13 +61,6 @@ class Job:
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
     repair: RepairConfig = dataclasses.field(default_factory=RepairConfig)
-
-    def to_dict(self):
-        """The resolved config as plain JSON (every setting spelled out)."""
-        return to_dict(self)
-
-    def identity(self):
-        return resume_identity(self)
 
 
 def resume_identity(job):

@@ -13,8 +13,8 @@ import os
 import mujoco
 import numpy as np
 
-from ..config_util import ConfigError, from_dict, to_dict
-from ..training import resume_identity
+from ..config_util import ConfigError, from_dict
+from ..training import JobMethods
 from ..envs.config import EnvConfig, reward_config
 from ..jobs import Budget
 from ..ppo.config import ppo_config
@@ -25,7 +25,7 @@ TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_pres
 
 
 @dataclasses.dataclass
-class DualJob:
+class DualJob(JobMethods):
     kinematic: str
     segments: int
     env: EnvConfig
@@ -36,12 +36,6 @@ class DualJob:
     budget: Budget
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
-
-    def to_dict(self):
-        return to_dict(self)
-
-    def identity(self):
-        return resume_identity(self)
 
 
 def resolve_dual(raw):
