@@ -11,6 +11,10 @@ For each N (envs) and thread count, measured side by side in one process, rounds
                ThreadPoolExecutor chunks as the env (serial loop for 1 thread); each round
                starts from a copy of the env's current states (mjSTATE_INTEGRATION: with their
                last PD targets, held), so both step the same kind of poses, contacts and falls
+  processes    (threads > 1) the same collection with the envs split over `threads` worker
+               processes of 1 thread each (core.sampling.ProcessSampler: weights out and
+               rollouts back over pipes every round, counted), so the per-step Python runs
+               in parallel too
   raw rollout  mujoco.rollout.Rollout(nthread=T).rollout(...) of the same N states x 15
                steps per policy step (nthread=0, the calling thread, for 1 thread). It zeroes
                the solver warm start of each state (its output state has none to pass back;
@@ -20,7 +24,8 @@ For each N (envs) and thread count, measured side by side in one process, rounds
 Figures are policy steps (one action = 15 substeps) per second: all steps of a method over
 the time of all its rounds. Short rounds, many of them, so that a change in the machine's
 load between rounds hits every method alike.
-Target (issue 3): env+policy / raw pool >= 0.7.
+Target (issue 3): env+policy / raw pool >= 0.7 (for threads > 1 the better of the two ways
+to use the cores: threads in one process, or processes).
 
 Run: .venv/bin/python bench/bench_throughput.py [--envs 8 16 32] [--threads 1 2] [--rounds 8]
      [--samples-per-round 384] [--mode implicit] [--profile]
@@ -49,6 +54,8 @@ from core.ppo.config import ppo_config  # noqa: E402
 from core.ppo.rollout import Collector  # noqa: E402
 from core.ppo.trainer import PPO  # noqa: E402
 from core.reference import make_reference  # noqa: E402
+from core.sampling import SamplerConfig, make_sampler  # noqa: E402
+from core.training import env_shards, resolve  # noqa: E402
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -126,7 +133,15 @@ def timed(fn, steps):
     return time.perf_counter() - t, time.process_time() - c
 
 
-def measure(hum, ref, n, threads, mode, rounds, samples_per_round, seed=0):
+def process_sampler(hum, ref, clip_files, n, workers, mode, seed):
+    """The training job's sampler with n envs over `workers` processes of one thread each."""
+    job = resolve({"clip": clip_files[0], "asf": clip_files[1], "seed": seed,
+                   "env": {"num_envs": n, "num_threads": 1, "residual_mode": mode}})
+    return make_sampler(SamplerConfig(backend="processes", workers=workers), env_shards(job, hum, ref),
+                        ppo_config("fast", seed=seed))
+
+
+def measure(hum, ref, n, threads, mode, rounds, samples_per_round, clip_files, seed=0):
     """One (N, threads): {name: policy steps per second over all rounds}, and the per-round
     ratios env+policy / raw pool (their spread shows how much the machine's load moved)."""
     env = ImitationEnv(hum, ref, EnvConfig(num_envs=n, num_threads=threads, residual_mode=mode), RewardConfig(),
@@ -141,6 +156,12 @@ def measure(hum, ref, n, threads, mode, rounds, samples_per_round, seed=0):
     rng = np.random.default_rng(seed)
     actions = (0.1 * rng.standard_normal((n, env.act_dim))).astype(np.float32)
     secs = {"env+policy": [], "env only": [], "raw pool": [], "raw rollout": []}
+    procs = None
+    if threads > 1:
+        procs = process_sampler(hum, ref, clip_files, n, threads, mode, seed)
+        procs_agent = PPO(procs.obs_dim, procs.act_dim, ppo_config("fast", seed=seed), log_std=procs.log_std)
+        procs.reset(seed=seed)
+        secs["processes"] = []
     cpu = {k: [] for k in secs}
 
     def record(name, wall_cpu):
@@ -153,6 +174,8 @@ def measure(hum, ref, n, threads, mode, rounds, samples_per_round, seed=0):
         pool.step()
         roll.copy_from(env.datas)
         roll.step()
+        if procs is not None:
+            procs.collect(procs_agent, 4)
         for _ in range(rounds):
             record("env+policy", timed(lambda: collector.collect(steps), 1))
             record("env only", timed(lambda: env.step(actions), steps))
@@ -161,12 +184,17 @@ def measure(hum, ref, n, threads, mode, rounds, samples_per_round, seed=0):
             record("raw pool", timed(pool.step, steps))
             roll.copy_from(env.datas)
             record("raw rollout", timed(roll.step, steps))
+            if procs is not None:
+                record("processes", timed(lambda: procs.collect(procs_agent, steps), 1))
     finally:
+        if procs is not None:
+            procs.close()
         pool.close()
         roll.close()
         if env.pool is not None:
             env.pool.shutdown()
     rates = {k: rounds * n * steps / sum(v) for k, v in secs.items()}
+    rates.setdefault("processes", float("nan"))
     per_round = [r / e for e, r in zip(secs["env+policy"], secs["raw pool"])]
     cpu_ratio = sum(cpu["raw pool"]) / sum(cpu["env+policy"])
     return rates, per_round, cpu_ratio
@@ -220,19 +248,24 @@ def main():
           f"(all envs) per method; ratio = env+policy / raw pool (total, and the range over rounds);\n"
           f"cpu ratio = the same from process CPU time (what the ratio would be on an idle machine with 1 thread; "
           f"with 2 it also counts the cost of the thread hand-offs);\n"
-          f"env only = env.step without torch / raw pool; rollout/pool = raw rollout / raw pool")
+          f"env only = env.step without torch / raw pool; rollout/pool = raw rollout / raw pool;\n"
+          f"processes = the env+policy collection over `thr` worker processes of 1 thread (thr > 1), "
+          f"proc ratio = processes / raw pool")
     head = f"{'N':>3} {'thr':>3} | {'env+policy':>10} {'env only':>9} {'raw pool':>9} {'raw rollout':>11} | " \
-           f"{'ratio':>5} {'(rounds)':>9} {'cpu ratio':>9} {'env only':>8} {'rollout/pool':>12}"
+           f"{'ratio':>5} {'(rounds)':>9} {'cpu ratio':>9} {'env only':>8} {'rollout/pool':>12} | " \
+           f"{'processes':>9} {'proc ratio':>10}"
     print(head)
     print("-" * len(head))
     t0 = time.perf_counter()
     for threads in args.threads:
         for n in args.envs:
-            r, per_round, cpu_ratio = measure(hum, ref, n, threads, args.mode, args.rounds, args.samples_per_round)
+            r, per_round, cpu_ratio = measure(hum, ref, n, threads, args.mode, args.rounds, args.samples_per_round,
+                                              (clip, asf))
             print(f"{n:3d} {threads:3d} | {r['env+policy']:10.0f} {r['env only']:9.0f} {r['raw pool']:9.0f} "
                   f"{r['raw rollout']:11.0f} | {r['env+policy'] / r['raw pool']:5.2f} "
                   f"{min(per_round):4.2f}-{max(per_round):4.2f} {cpu_ratio:9.2f} {r['env only'] / r['raw pool']:8.2f} "
-                  f"{r['raw rollout'] / r['raw pool']:12.2f}", flush=True)
+                  f"{r['raw rollout'] / r['raw pool']:12.2f} | {r['processes']:9.0f} "
+                  f"{r['processes'] / r['raw pool']:10.2f}", flush=True)
     print(f"({time.perf_counter() - t0:.0f} s; load average {os.getloadavg()[0]:.2f} at the end; the machine is "
           f"shared, so absolute figures move with its load, the side-by-side ratios much less)")
     if args.profile:

@@ -47,6 +47,7 @@ def test_other_terms_by_hand():
     assert R.com_term(np.array([[0.1, 0, 0]]), np.zeros((1, 3)), 100.0)[0] == pytest.approx(np.exp(-1.0))
     assert R.velocity_term(np.array([[1.0, 2.0]]), np.zeros((1, 2)), 0.005)[0] == pytest.approx(np.exp(-0.025))
     assert R.residual_term(np.array([[0.5, 0.5]]), 1.0)[0] == pytest.approx(np.exp(-0.5))
+    assert R.root_xy_term(np.array([[0.3, -0.4]]), np.zeros((1, 2)), 10.0)[0] == pytest.approx(np.exp(-2.5))
     # Weighted mean, zero weights drop out.
     terms = {"a": np.array([1.0]), "b": np.array([0.0]), "c": np.array([0.5])}
     assert R.combine(terms, {"a": 0.5, "b": 0.5, "c": 0.0})[0] == pytest.approx(0.5)
@@ -72,6 +73,38 @@ def test_layout_of_observations_and_actions(problem):
         assert np.isfinite(obs).all() and np.isfinite(rew).all() and (0 <= rew).all() and (rew <= 1).all()
         assert ("residual" in info["terms"]) == (mode != "off")
         assert env.substeps == 15
+
+
+def test_observed_target_sees_where_the_reference_is(problem):
+    """observe_target: the next reference frame seen from the humanoid, so drift is visible."""
+    env = make(problem, observe_target=True, num_envs=1)
+    assert env.obs_dim == 1 + 4 + 32 + 3 + 3 + 32 + 1 + (32 + 1 + 3 + 2)
+    env.reset(seed=0)
+    frame = 100
+    env.reset_at(0, frame, noise=False)
+    d = env.datas[0]
+    d.qpos[0] -= 1.0  # the humanoid stands 1 m behind the reference along world x
+    mujoco.mj_forward(env.model, d)
+    obs = env._observe(env._gather())[0]
+    target = obs[-(32 + 1 + 3 + 2):]
+    nxt, q = env.ref.qpos[frame + 1], d.qpos
+    np.testing.assert_allclose(target[:32], nxt[7:] - q[7:], atol=1e-9)
+    assert target[32] == pytest.approx(nxt[2])
+
+    def yaw(quat):
+        w, x, y, z = quat
+        return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    a = yaw(q[3:7])
+    world = nxt[:2] - q[:2]  # about (1, 0) plus a frame's motion
+    local = [np.cos(a) * world[0] + np.sin(a) * world[1], -np.sin(a) * world[0] + np.cos(a) * world[1]]
+    np.testing.assert_allclose(target[33:35], local, atol=1e-9)
+    assert target[35] == pytest.approx(nxt[2] - q[2], abs=1e-9)
+    dyaw = yaw(nxt[3:7]) - a
+    np.testing.assert_allclose(target[36:38], [np.sin(dyaw), np.cos(dyaw)], atol=1e-9)
+    # The root_xy reward term sees the metre: exp(-k |dxy|^2) with the reference of frame t.
+    _, _, terms = env._reward(env._gather(), np.zeros((1, env.residual.dim)))
+    assert terms["root_xy"][0] == pytest.approx(np.exp(-10.0 * np.sum((env.ref.qpos[frame, :2] - q[:2]) ** 2)))
 
 
 def _root_after(env, residual):

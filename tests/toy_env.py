@@ -10,6 +10,7 @@ size plays the residual force (info['residual_force']). An episode fails (done, 
 truncated) when the point leaves [-1.2, 1.2]^2, and is truncated after `horizon` steps.
 """
 import json
+import os
 
 import numpy as np
 
@@ -93,8 +94,6 @@ class LosesWorkerOnce(PointMassEnv):
         self.marker, self.die_at_step, self.steps = marker, die_at_step, 0
 
     def step(self, actions):
-        import os
-
         self.steps += 1
         if self.steps == self.die_at_step:
             try:
@@ -104,3 +103,10 @@ class LosesWorkerOnce(PointMassEnv):
             else:
                 os._exit(1)
         return super().step(actions)
+
+
+class AlwaysDies(PointMassEnv):
+    """A worker process that dies at its first step, every time (the give-up path)."""
+
+    def step(self, actions):
+        os._exit(1)

@@ -22,6 +22,8 @@ class RewardConfig:
     """Weight of the root linear and angular velocity term."""
     w_com: float = 0.0
     """Weight of the centre-of-mass term."""
+    w_root_xy: float = 0.0
+    """Weight of the root's horizontal position term (not in the paper; 0 = drift is not punished)."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0
@@ -36,6 +38,8 @@ class RewardConfig:
     """exp(-k * (linear velocity error^2 + 0.1 * angular velocity error^2))."""
     k_com: float = 100.0
     """exp(-k * squared centre-of-mass error, m^2)."""
+    k_root_xy: float = 10.0
+    """exp(-k * squared horizontal root position error, m^2): 0.9 at 0.1 m, 0.4 at 0.3 m."""
     k_residual: float = 1.0
     """exp(-k * squared residual action (force in units of the scale, contact point in m))."""
 
@@ -86,6 +90,10 @@ class EnvConfig:
     """Radians of PD target per unit of action (with 'fixed' base: half the joint's clip range at least)."""
     policy_fps: float = 30.0
     """Control rate; the simulation substeps timestep * policy_fps times per action."""
+    observe_target: bool = False
+    """Add the reference frame the policy steps to, seen from the humanoid (hinge angles,
+    root height, root offset and heading), to the observation (core/envs/imitation.py). The
+    dual-policy env always observes its forecast."""
     init_noise: float = 0.02
     """Std of the Gaussian noise on joint angles (rad) and velocities at episode start."""
     fall_margin_m: float = 0.1

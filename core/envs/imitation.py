@@ -2,7 +2,11 @@
 
 Observation (per env, heading-invariant): root height (1), root orientation without its
 yaw (4), hinge angles (H), root linear velocity in the heading frame (3), root angular
-velocity in the root frame (3), hinge velocities (H), phase in the clip (1).
+velocity in the root frame (3), hinge velocities (H), phase in the clip (1); then, with
+`observe_target`, the reference frame the policy steps to: its hinge angles relative to the
+current ones (H), its root height (1), its root position relative to the humanoid's in the
+heading frame (3, m) and its heading relative to the humanoid's (sin, cos: 2). Without the
+target the state says nothing about where the reference is, so drift cannot be corrected.
 Action: H PD-target values (target = base + action_scale * a) then the residual-force
 values of the mode (0, 6 or 6 M). PD runs inside MuJoCo (position actuators,
 implicitfast); one mj_step(model, data, nstep=15) per action at 30 Hz.
@@ -46,7 +50,7 @@ class ImitationEnv:
         self.residual = ResidualForces(cfg.residual_mode, scale, self._explicit_bodies(), cfg.contact_range_m,
                                        cfg.residual_unit_n)
         self.act_dim = self.nh + self.residual.dim
-        self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1
+        self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1 + self._target_dim()
         self.frames = reference.frames if not cfg.max_episode_frames else min(reference.frames, cfg.max_episode_frames + 1)
         if reference.frames < 3:
             raise ValueError(f"the clip has {reference.frames} frames at {reference.fps:g} Hz: too short to imitate")
@@ -110,9 +114,13 @@ class ImitationEnv:
                 "ee_rel": self.ref_ee_rel[t], "lin_vel": self.ref_lin_vel[t], "ang_vel": self.ref_ang_vel[t],
                 "com": self.ref.com[t]}
 
+    def _ref_next_qpos(self):
+        """(N, nq) reference qpos of the frame each env steps to."""
+        return self.ref.qpos[np.minimum(self.t + 1, self.ref.frames - 1)]
+
     def _ref_targets(self):
         """(N, H) reference hinge angles of the frame each env steps to."""
-        return self.ref.qpos[np.minimum(self.t + 1, self.ref.frames - 1), 7:]
+        return self._ref_next_qpos()[:, 7:]
 
     def _advance(self):
         self.t = np.minimum(self.t + 1, self.ref.frames - 1)
@@ -256,7 +264,24 @@ class ImitationEnv:
         head = heading_quat(root_q)
         dehead = quat_mul(quat_conj(head), root_q)
         lin = inverse_rotate(head, qvel[:, 0:3])
-        return np.concatenate([qpos[:, 2:3], dehead, qpos[:, 7:], lin, qvel[:, 3:6], qvel[:, 6:], self._phase()], axis=1)
+        return np.concatenate([qpos[:, 2:3], dehead, qpos[:, 7:], lin, qvel[:, 3:6], qvel[:, 6:], self._phase(),
+                               self._target_obs(s, head)], axis=1)
+
+    def _target_dim(self):
+        return self.nh + 1 + 3 + 2 if self.config.observe_target else 0
+
+    def _target_obs(self, s, head):
+        """(N, target_dim) the reference frame each env steps to, seen from the humanoid (see
+        the module docstring); head: (N, 4) the humanoid's heading quaternions."""
+        qpos = s["qpos"]
+        if not self.config.observe_target:
+            return np.zeros((qpos.shape[0], 0))
+        target = self._ref_next_qpos()
+        offset = inverse_rotate(head, target[:, :3] - qpos[:, :3])
+        rel = quat_mul(quat_conj(head), heading_quat(target[:, 3:7]))  # yaw-only: (cos, 0, 0, sin) of half
+        yaw = 2.0 * np.arctan2(rel[:, 3], rel[:, 0])
+        return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset,
+                               np.sin(yaw)[:, None], np.cos(yaw)[:, None]], axis=1)
 
     def _reward(self, s, res_a):
         """(total (N,), imitation without the residual term (N,), {term: (N,)})."""
@@ -274,9 +299,10 @@ class ImitationEnv:
             "root_vel": R.root_velocity_term(inverse_rotate(head, qvel[:, 0:3]), ref["lin_vel"], qvel[:, 3:6],
                                              ref["ang_vel"], rc.k_root_vel),
             "com": R.com_term(s["com"], ref["com"], rc.k_com),
+            "root_xy": R.root_xy_term(qpos[:, :2], ref["qpos"][:, :2], rc.k_root_xy),
         }
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
-                   "com": rc.w_com}
+                   "com": rc.w_com, "root_xy": rc.w_root_xy}
         imitation = R.combine(terms, weights)
         if self.config.residual_mode != "off":
             terms["residual"] = R.residual_term(self.residual.regularized(res_a), rc.k_residual)

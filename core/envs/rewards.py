@@ -51,6 +51,12 @@ def com_term(sim_com, ref_com, k):
     return np.exp(-k * np.sum((sim_com - ref_com) ** 2, axis=1))
 
 
+def root_xy_term(sim_xy, ref_xy, k):
+    """exp(-k |xy_sim - xy_ref|^2): the root's horizontal position (N, 2), m -> (N,).
+    Not in the paper: its ballet reward is blind to where on the floor the dancer is."""
+    return np.exp(-k * np.sum((sim_xy - ref_xy) ** 2, axis=1))
+
+
 def residual_term(residual_action, k):
     """exp(-k |a_res|^2): the residual part of the action (N, R) -> (N,), the regularizer of Eq. 3/5."""
     return np.exp(-k * np.sum(residual_action ** 2, axis=1))

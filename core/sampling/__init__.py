@@ -1,9 +1,10 @@
 """Sampling backends of training jobs: where the batched environments run.
 
-    config.py        SamplerConfig (job config `sampler`: backend local|ray, workers, address)
+    config.py        SamplerConfig (job config `sampler`: backend local|processes|ray, workers, address)
     worker.py        EnvShards (picklable env recipe), RolloutWorker (one shard + policy copy),
                      merge_rollouts
     sampler.py       Sampler, LocalSampler, make_sampler
+    process_sampler.py  ProcessSampler: one spawned worker process per shard (no Ray)
     ray_sampler.py   RaySampler: one Ray actor per shard, lost workers replaced (optional Ray)
 """
 from .config import SamplerConfig

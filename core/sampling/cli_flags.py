@@ -1,8 +1,10 @@
 """The sampler flags shared by `train` and `train-dual` (the job config's `sampler` section)."""
+from .config import BACKENDS
 
 
 def add_sampling_flags(p):
-    p.add_argument("--backend", choices=("local", "ray"), help="where the environments run (default local)")
+    p.add_argument("--backend", choices=BACKENDS,
+                   help="where the environments run: local (in this process), processes (one per worker), ray")
     p.add_argument("--workers", type=int, help="sampling workers the environments are split over (default 1)")
     p.add_argument("--ray-address", help="Ray cluster to join: auto, HOST:6379 or ray://HOST:10001 "
                                          "(default: RAY_ADDRESS, else a private Ray instance)")

@@ -2,7 +2,7 @@
 
     {"sampler": {"backend": "ray", "workers": 4, "address": "auto"}}
 
-`local` (the default) needs no Ray. `workers` splits the job's env.num_envs into that many
+`local` (the default) and `processes` need no Ray. `workers` splits the job's env.num_envs into that many
 shards, each with its own environments, action noise and seeds; results depend on the
 worker count but not on the backend, so a job may move between a workstation (local) and
 a cluster (ray) and, with the same seed and workers, learn the same policy.
@@ -11,13 +11,14 @@ import dataclasses
 
 from ..config_util import ConfigError
 
-BACKENDS = ("local", "ray")
+BACKENDS = ("local", "processes", "ray")
 
 
 @dataclasses.dataclass(frozen=True)
 class SamplerConfig:
     backend: str = "local"
-    """'local': every shard in the training process. 'ray': one Ray actor per shard, on
+    """'local': every shard in the training process, one after the other. 'processes': one
+    worker process per shard on this machine (shards run at the same time). 'ray': one Ray actor per shard, on
     whatever nodes the cluster has (needs the optional Ray install, requirements-ray.txt)."""
     workers: int = 1
     """Shards the environments are split into (the job's num_envs over this many)."""
@@ -26,9 +27,10 @@ class SamplerConfig:
     RAY_ADDRESS), 'HOST:6379', 'ray://HOST:10001'; None: join RAY_ADDRESS if set, else start
     a private Ray instance on this machine for the job. Ignored by 'local'."""
     cpus_per_worker: int = 1
-    """CPUs each Ray actor reserves (and threads its simulation uses)."""
+    """CPUs each Ray actor reserves, and the threads each worker process or actor steps its
+    simulations with."""
     max_worker_restarts: int = 3
-    """A lost Ray worker is replaced and its shard re-sampled, at most this many times per
+    """A lost worker process or Ray actor is replaced and its shard re-sampled, at most this many times per
     iteration; then the iteration fails (status `failed`; --resume continues)."""
 
     def __post_init__(self):

@@ -21,7 +21,6 @@ class RaySampler(Sampler):
         self._remote = self.ray.remote(RolloutWorker).options(**actor_options(config.cpus_per_worker))
         self.actors = [self._start(k) for k in range(config.workers)]
         self._describe(self.ray.get([a.spec.remote() for a in self.actors]))
-        self.restarts_this_iteration = 0
 
     def _start(self, shard):
         return self._remote.remote(self.env_factory, shard, self.config.workers, self.ppo_config,
@@ -32,11 +31,7 @@ class RaySampler(Sampler):
 
     def _replace(self, shard, error):
         """A new actor for `shard`, with its random streams of the start of the iteration."""
-        self.restarts_this_iteration += 1
-        self.worker_restarts += 1
-        if self.restarts_this_iteration > self.config.max_worker_restarts:
-            raise RuntimeError(f"sampling worker {shard} was lost {self.restarts_this_iteration} times in one "
-                               f"iteration (last: {type(error).__name__}: {error}); giving up")
+        self._count_restart(shard, error)
         try:
             self.ray.kill(self.actors[shard])
         except Exception:  # already gone with its node

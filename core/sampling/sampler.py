@@ -6,8 +6,9 @@
     rollout = sampler.collect(ppo, T)    # all shards; observation statistics folded into ppo
     state = sampler.state_dict(); sampler.load_state_dict(state); sampler.close()
 
-`LocalSampler` runs the shards one after the other in this process; `RaySampler`
-(ray_sampler.py) runs one Ray actor per shard. Both hand every shard the same weights and
+`LocalSampler` runs the shards one after the other in this process; `ProcessSampler`
+(process_sampler.py) one worker process per shard on this machine; `RaySampler`
+(ray_sampler.py) one Ray actor per shard. Both hand every shard the same weights and
 merge the same way, so they learn the same policy for the same seed and worker count.
 """
 import numpy as np
@@ -24,7 +25,16 @@ class Sampler:
         self.config, self.ppo_config = config, ppo_config
         self.worker_states = [None] * config.workers
         self.worker_restarts = 0
-        """Lost workers replaced since the sampler started (Ray); logged per iteration."""
+        """Lost workers replaced since the sampler started (processes, Ray); logged per iteration."""
+        self.restarts_this_iteration = 0
+
+    def _count_restart(self, shard, error):
+        """Book a lost worker about to be replaced; past max_worker_restarts in one iteration, fail."""
+        self.restarts_this_iteration += 1
+        self.worker_restarts += 1
+        if self.restarts_this_iteration > self.config.max_worker_restarts:
+            raise RuntimeError(f"sampling worker {shard} was lost {self.restarts_this_iteration} times in one "
+                               f"iteration (last: {type(error).__name__}: {error}); giving up")
 
     def _describe(self, specs):
         first = specs[0]
@@ -112,4 +122,8 @@ def make_sampler(config, env_factory, ppo_config):
         from .ray_sampler import RaySampler
 
         return RaySampler(config, env_factory, ppo_config)
+    if config.backend == "processes":
+        from .process_sampler import ProcessSampler
+
+        return ProcessSampler(config, env_factory, ppo_config)
     return LocalSampler(config, env_factory, ppo_config)

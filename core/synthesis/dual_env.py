@@ -14,7 +14,7 @@ policy knows which of the CVAE's futures it is tracking.
 import mujoco
 import numpy as np
 
-from ..envs.frames import heading_quat, inverse_rotate
+from ..envs.frames import inverse_rotate
 from ..envs.imitation import ImitationEnv
 from .segments import reference_from_qpos, tracking_arrays
 
@@ -47,7 +47,6 @@ class DualEnv(ImitationEnv):
         self.seg_count = np.zeros(n, dtype=int)
         self.scratch = mujoco.MjData(self.model)
         self.z = np.zeros((n, forecaster.z_dim))
-        self.obs_dim += self.nh + 4 + forecaster.z_dim
         self.forecast_seed = int(seed) * 1_000_003
         self._pending = []
 
@@ -97,8 +96,8 @@ class DualEnv(ImitationEnv):
         idx = (np.arange(self.num_envs), self.k)
         return {key: value[idx] for key, value in self.seg.items()}
 
-    def _ref_targets(self):
-        return self.seg["qpos"][np.arange(self.num_envs), np.minimum(self.k + 1, self.future), 7:]
+    def _ref_next_qpos(self):
+        return self.seg["qpos"][np.arange(self.num_envs), np.minimum(self.k + 1, self.future)]
 
     def _advance(self):
         self.k = np.minimum(self.k + 1, self.future)
@@ -127,12 +126,17 @@ class DualEnv(ImitationEnv):
         if self._pending:
             envs, self._pending = self._pending, []
             self._forecast(envs)
-        base = super()._observe(s)
-        n = np.arange(self.num_envs)
-        target = self.seg["qpos"][n, np.minimum(self.k + 1, self.future)]
-        head = heading_quat(s["qpos"][:, 3:7])
-        offset = inverse_rotate(head, target[:, :3] - s["qpos"][:, :3])
-        return np.concatenate([base, target[:, 7:] - s["qpos"][:, 7:], target[:, 2:3], offset, self.z], axis=1)
+        return super()._observe(s)
+
+    def _target_dim(self):
+        return self.nh + 4 + self.forecaster.z_dim
+
+    def _target_obs(self, s, head):
+        """The forecast frame the policy steps to (hinge angles relative to the humanoid's,
+        root height, root offset in the heading frame) and the segment's z: (N, H + 4 + z_dim)."""
+        qpos, target = s["qpos"], self._ref_next_qpos()
+        offset = inverse_rotate(head, target[:, :3] - qpos[:, :3])
+        return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset, self.z], axis=1)
 
     def reset(self, seed=None):
         if seed is not None:

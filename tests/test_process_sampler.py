@@ -1,0 +1,145 @@
+"""The processes backend (one spawned worker process per shard): the same results as the
+local backend, lost workers replaced, errors raised as themselves, no processes left behind."""
+import functools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import ROOT, mocap
+from core.config_util import ConfigError
+from core.jobs import Budget, read_progress, read_status, run_training
+from core.ppo import ppo_config
+from core.sampling import EnvShards, SamplerConfig
+from core.training import build_problem, env_shards, resolve
+from toy_env import TOY_PPO, AlwaysDies, LosesWorkerOnce, PointMassEnv
+
+CFG = ppo_config("fast", **TOY_PPO)
+TIMING = {"wall_s", "time", "steps_per_s", "eta_s", "rollout_s", "update_s"}
+
+
+def numbers(job_dir):
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in read_progress(job_dir)]
+
+
+def test_processes_train_the_toy_task_like_the_local_backend_and_resume_across(tmp_path):
+    shards = EnvShards(PointMassEnv, num_envs=16)
+    for backend in ("local", "processes"):
+        res = run_training(shards, CFG, Budget(iterations=3), tmp_path / backend,
+                           sampler=SamplerConfig(backend=backend, workers=2))
+        assert (res.state, res.samples) == ("done", 3 * 512)
+    assert numbers(tmp_path / "local") == numbers(tmp_path / "processes")  # bit for bit
+    res = run_training(shards, CFG, Budget(iterations=4), tmp_path / "processes", resume=True,
+                       sampler=SamplerConfig(backend="local", workers=2))
+    res = run_training(shards, CFG, Budget(iterations=5), tmp_path / "processes", resume=True,
+                       sampler=SamplerConfig(backend="processes", workers=2))
+    assert (res.iteration, res.samples) == (5, 5 * 512)
+    for iterations in (4, 5):  # the same resumes (a resume starts new episodes), all local
+        run_training(shards, CFG, Budget(iterations=iterations), tmp_path / "local", resume=True,
+                     sampler=SamplerConfig(backend="local", workers=2))
+    assert numbers(tmp_path / "local") == numbers(tmp_path / "processes")
+
+
+def test_processes_humanoid_iterations_match_local(tmp_path):
+    job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
+                   "env": {"num_envs": 4, "num_threads": 1}, "ppo": {"samples_per_iter": 256}, "seed": 3})
+    clip, hum, ref = build_problem(job)
+    for backend in ("local", "processes"):
+        res = run_training(env_shards(job, hum, ref), job.ppo, Budget(iterations=2), tmp_path / backend,
+                           job_config=job.identity(), sampler=SamplerConfig(backend=backend, workers=2))
+        assert res.state == "done" and res.samples == 2 * 256
+    for a, b in zip(numbers(tmp_path / "local"), numbers(tmp_path / "processes")):
+        for key in ("reward_mean", "imitation_return", "episode_len", "policy_loss", "value_loss"):
+            assert a[key] == pytest.approx(b[key], rel=1e-5, abs=1e-7), key
+
+
+def test_a_dead_worker_process_is_replaced_and_the_iteration_completes(tmp_path):
+    marker = tmp_path / "die-once"
+    marker.write_text("the first worker to reach step 40 dies")
+    shards = EnvShards(functools.partial(LosesWorkerOnce, str(marker), 40), num_envs=16)
+    res = run_training(shards, CFG, Budget(iterations=3), tmp_path / "job",
+                       sampler=SamplerConfig(backend="processes", workers=2))
+    assert not marker.exists(), "no worker died: the test did not test anything"
+    assert (res.state, res.samples) == ("done", 3 * 512)
+    recs = read_progress(tmp_path / "job")
+    assert [r["worker_restarts"] for r in recs] == [0, 1, 0]
+
+
+def test_a_worker_process_dying_too_often_fails_the_job_clearly(tmp_path):
+    with pytest.raises(RuntimeError, match="lost 2 times in one iteration"):
+        run_training(EnvShards(AlwaysDies, num_envs=4), CFG, Budget(iterations=2), tmp_path,
+                     sampler=SamplerConfig(backend="processes", workers=1, max_worker_restarts=1))
+    assert read_status(tmp_path)["state"] == "failed"
+
+
+def _bad_env(**kwargs):
+    raise ConfigError("env.num_envs: this shard cannot be built")
+
+
+def test_an_error_in_a_worker_reaches_the_learner_as_itself(tmp_path):
+    with pytest.raises(ConfigError, match="this shard cannot be built"):
+        run_training(EnvShards(_bad_env, num_envs=4), CFG, Budget(iterations=1), tmp_path,
+                     sampler=SamplerConfig(backend="processes", workers=2))
+
+
+def _children(pid):
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return [int(c) for c in f.read().split()]
+    except FileNotFoundError:
+        return []
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().split()[2] != "Z"
+
+
+def _start_cli_job(job_dir):
+    cmd = [sys.executable, "-m", "core", "train", "--clip", str(mocap("cmu/amc/05_06.amc")),
+           "--asf", str(mocap("cmu/asf/08.asf")), "--iterations", "50", "--envs", "4", "--threads", "1",
+           "--backend", "processes", "--workers", "2", "--job-dir", str(job_dir), "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.time() + 120
+    while not (job_dir / "progress.jsonl").exists():
+        assert proc.poll() is None, proc.stdout.read().decode()
+        assert time.time() < deadline, "no iteration within 120 s"
+        time.sleep(0.2)
+    workers = _children(proc.pid)
+    assert len(workers) >= 2, "the job has no worker processes"
+    return proc, workers
+
+
+def _wait_gone(pids, seconds=15):
+    deadline = time.time() + seconds
+    while any(_alive(p) for p in pids) and time.time() < deadline:
+        time.sleep(0.1)
+    return [p for p in pids if _alive(p)]
+
+
+def test_cli_job_on_processes_stops_on_sigterm_and_leaves_no_process_after_sigkill(tmp_path):
+    proc, workers = _start_cli_job(tmp_path / "term")
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 0
+    assert read_status(tmp_path / "term")["state"] == "cancelled"
+    assert _wait_gone(workers) == []
+
+    proc, workers = _start_cli_job(tmp_path / "kill")
+    proc.kill()
+    proc.wait(timeout=30)
+    assert _wait_gone(workers) == [], "worker processes outlived their killed job"
+    # The killed job resumes (on the processes backend again) from its last checkpoint.
+    cmd = [sys.executable, "-m", "core", "train", str(tmp_path / "kill" / "config.json"), "--iterations",
+           str(json.loads((tmp_path / "kill" / "checkpoint.json").read_text())["iteration"] + 1),
+           "--job-dir", str(tmp_path / "kill"), "--resume", "--quiet"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert read_status(tmp_path / "kill")["state"] == "done"
