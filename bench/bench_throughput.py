@@ -10,7 +10,8 @@ For each N (envs) and thread count, measured side by side in one process, rounds
   raw pool     mj_step(m, d, nstep=15) on N MjData of the same model, over the same
                ThreadPoolExecutor chunks as the env (serial loop for 1 thread); each round
                starts from a copy of the env's current states (mjSTATE_INTEGRATION: with their
-               last PD targets, held), so both step the same kind of poses, contacts and falls
+               last PD targets, held), so both step the same kind of poses, contacts and falls;
+               in blocks of 16 policy steps, each from a fresh copy of the env's states
   processes    (threads > 1) the same collection with the envs split over `threads` worker
                processes of 1 thread each (core.sampling.ProcessSampler: weights out and
                rollouts back over pipes every round, counted), so the per-step Python runs
@@ -22,13 +23,14 @@ For each N (envs) and thread count, measured side by side in one process, rounds
                (N, 15, nstate) states; writing them back into the env's MjData is not counted.
 
 Figures are policy steps (one action = 15 substeps) per second: all steps of a method over
-the time of all its rounds. Short rounds, many of them, so that a change in the machine's
-load between rounds hits every method alike.
+the time of all its rounds. A round is one training iteration of the fast preset (4096
+samples, with its weight sync on the processes backend); rounds interleave, so that a change
+in the machine's load between rounds hits every method alike.
 Target (issue 3): env+policy / raw pool >= 0.7 (for threads > 1 the better of the two ways
 to use the cores: threads in one process, or processes).
 
-Run: .venv/bin/python bench/bench_throughput.py [--envs 8 16 32] [--threads 1 2] [--rounds 8]
-     [--samples-per-round 384] [--mode implicit] [--profile]
+Run: .venv/bin/python bench/bench_throughput.py [--envs 8 16 32] [--threads 1 2] [--rounds 4]
+     [--samples-per-round 4096] [--mode implicit] [--profile]
 """
 import argparse
 import cProfile
@@ -59,6 +61,8 @@ from core.training import env_shards, resolve  # noqa: E402
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+RAW_BLOCK = 16
+"""Raw policy steps from one copy of the env's states (about half a second of motion)."""
 SORT = os.environ.get("BENCH_PROFILE_SORT", "tottime")
 
 
@@ -141,6 +145,18 @@ def process_sampler(hum, ref, clip_files, n, workers, mode, seed):
                         ppo_config("fast", seed=seed))
 
 
+def timed_from(datas, raw, steps):
+    """(wall, CPU seconds) of `steps` raw steps in blocks of RAW_BLOCK, each block restarting
+    from the env's current states (untimed copy): held PD targets make poses sag and fall
+    within a second, and fallen bodies in contact step at another cost than live ones."""
+    wall = cpu = 0.0
+    for lo in range(0, steps, RAW_BLOCK):
+        raw.copy_from(datas)
+        w, c = timed(raw.step, min(RAW_BLOCK, steps - lo))
+        wall, cpu = wall + w, cpu + c
+    return wall, cpu
+
+
 def measure(hum, ref, n, threads, mode, rounds, samples_per_round, clip_files, seed=0):
     """One (N, threads): {name: policy steps per second over all rounds}, and the per-round
     ratios env+policy / raw pool (their spread shows how much the machine's load moved)."""
@@ -180,10 +196,8 @@ def measure(hum, ref, n, threads, mode, rounds, samples_per_round, clip_files, s
             record("env+policy", timed(lambda: collector.collect(steps), 1))
             record("env only", timed(lambda: env.step(actions), steps))
             collector.obs = env._observe(env._gather())  # the env-only steps moved the envs on
-            pool.copy_from(env.datas)
-            record("raw pool", timed(pool.step, steps))
-            roll.copy_from(env.datas)
-            record("raw rollout", timed(roll.step, steps))
+            record("raw pool", timed_from(env.datas, pool, steps))
+            record("raw rollout", timed_from(env.datas, roll, steps))
             if procs is not None:
                 record("processes", timed(lambda: procs.collect(procs_agent, steps), 1))
     finally:
@@ -224,8 +238,8 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--envs", type=int, nargs="+", default=[8, 16, 32])
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--rounds", type=int, default=8, help="interleaved rounds of each measurement")
-    p.add_argument("--samples-per-round", type=int, default=384, help="policy steps (all envs) per round "
+    p.add_argument("--rounds", type=int, default=4, help="interleaved rounds of each measurement")
+    p.add_argument("--samples-per-round", type=int, default=4096, help="policy steps (all envs) per round "
                    "(at least 16 per env)")
     p.add_argument("--mode", choices=("off", "implicit", "explicit"), default="implicit")
     p.add_argument("--clip", help="AMC/BVH clip (default CMU 05_06 with 08.asf, the paper humanoid)")

@@ -85,13 +85,21 @@ def quat_to_matrix(q):
     ], -2)
 
 
+def cross3(a, b):
+    """a x b over the last axis of (..., 3) arrays; np.cross does the same at several times the
+    cost for the small batches of the environment step (axis handling per call)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def quat_mul(a, b):
     """Hamilton product a * b of quaternions (..., 4)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     aw, av = a[..., :1], a[..., 1:]
     bw, bv = b[..., :1], b[..., 1:]
     w = aw * bw - np.sum(av * bv, axis=-1, keepdims=True)
-    v = aw * bv + bw * av + np.cross(av, bv)
+    v = aw * bv + bw * av + cross3(av, bv)
     return np.concatenate([w, v], axis=-1)
 
 

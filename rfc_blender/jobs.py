@@ -474,6 +474,8 @@ class JobInfo:
         sampler = (self.config or {}).get("sampler") or {}
         if sampler.get("backend") == "ray":
             bits.append(f"on Ray, {sampler.get('workers', 1)} workers")
+        elif sampler.get("backend") == "processes":
+            bits.append(f"{sampler.get('workers', 1)} worker processes")
         return ", ".join(bits)
 
 

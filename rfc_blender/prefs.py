@@ -46,12 +46,15 @@ def training_python(context=None, python=None):
 
 
 def sampler_section(context=None):
-    """The `sampler` section new training jobs get: Ray when a cluster and workers are set, else None."""
+    """The `sampler` section new training jobs get: Ray when a cluster and workers are set;
+    else, with 2+ CPU threads, one worker process per thread (faster than threads in one
+    process: the per-step Python runs in parallel too, bench/bench_throughput.py); else None."""
     p = get(context)
     address, workers = (getattr(p, "ray_address", "") or "").strip(), int(getattr(p, "ray_workers", 0) or 0)
-    if not address or workers < 1:
-        return None
-    return {"backend": "ray", "workers": workers, "address": address}
+    if address and workers >= 1:
+        return {"backend": "ray", "workers": workers, "address": address}
+    threads = int(getattr(p, "threads", 1) or 1)
+    return {"backend": "processes", "workers": threads} if threads >= 2 else None
 
 
 def get(context=None):
@@ -241,7 +244,8 @@ class RFCPreferences(bpy.types.AddonPreferences):
     jobs_dir: StringProperty(name="Jobs Folder", subtype="DIR_PATH", default="",
                              description="Where training jobs are written; empty: the extension's user folder")
     threads: IntProperty(name="CPU Threads", default=1, min=1, max=256,
-                         description="Threads the training worker steps the simulation with")
+                         description="CPU cores a training job uses: with 2 or more, its environments are split "
+                                     "over that many worker processes")
     wheel_dir: StringProperty(name="Local Wheel Folder", subtype="DIR_PATH", default="",
                               description="Install from this folder of wheels only (pip --no-index), no download")
     ray_address: StringProperty(name="Ray Cluster", default="",

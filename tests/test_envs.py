@@ -54,6 +54,8 @@ def test_other_terms_by_hand():
 
 
 def test_presets_and_unknown_keys():
+    assert reward_config("ballet-paper") == RewardConfig()  # the paper's weights are the dataclass defaults
+    assert reward_config("ballet").w_root_xy == 0.1
     acro = reward_config("acrobatics")
     assert (acro.w_pose, acro.w_vel, acro.w_ee, acro.w_com, acro.k_ee) == (0.3, 0.1, 0.45, 0.1, 5.0)
     with pytest.raises(ConfigError):
@@ -67,7 +69,8 @@ def test_layout_of_observations_and_actions(problem):
     for mode, extra in (("off", 0), ("implicit", 6), ("explicit", 18)):
         env = make(problem, residual_mode=mode)
         obs = env.reset(seed=1)
-        assert obs.shape == (2, env.obs_dim) and env.obs_dim == 1 + 4 + 32 + 3 + 3 + 32 + 1
+        # humanoid state and phase, then the target (hinges, height, offset, heading)
+        assert obs.shape == (2, env.obs_dim) and env.obs_dim == 1 + 4 + 32 + 3 + 3 + 32 + 1 + 32 + 1 + 3 + 2
         assert env.act_dim == 32 + extra
         obs, rew, done, info = env.step(np.zeros((2, env.act_dim)))
         assert np.isfinite(obs).all() and np.isfinite(rew).all() and (0 <= rew).all() and (rew <= 1).all()

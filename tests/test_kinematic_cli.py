@@ -37,6 +37,7 @@ def test_sigterm_resume_then_forecast_eval(tmp_path):
     n = len(progress(job))
     assert n >= 2 and status["iteration"] == n
     assert json.loads((job / "config.json").read_text())["model"] == "erd"
+    assert isinstance(json.loads((job / "repairs.json").read_text()), dict)  # {clip: [repairs]}, these have none
     proc = core("train-kinematic", "--job-dir", job, "--resume", "--iterations", n + 2)
     assert proc.returncode == 0, proc.stderr
     recs = progress(job)

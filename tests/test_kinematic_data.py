@@ -56,3 +56,16 @@ def test_other_skeleton_refused():
     cmu = mocap("cmu/amc/05_06.amc")
     with pytest.raises(DatasetError, match="skeleton"):
         load_clips([clip_paths()[0], str(cmu)], asf=str(mocap("cmu/asf/08.asf")))
+
+
+def test_clip_glitches_are_repaired_before_training_unless_turned_off():
+    """CMU 05_06's right-femur flips (core.mocap.repair) are blended over in a dataset too."""
+    paths = [str(mocap("cmu/amc/05_06.amc"))]
+    asf = str(mocap("cmu/asf/08.asf"))
+    fixed, raw = load_clips(paths, asf=asf), load_clips(paths, asf=asf, repair=False)
+    assert raw.repairs == {}
+    assert "rfemur" in {r.joint for r in fixed.repairs["05_06.amc"]}
+    # Frames where a hinge jumps over 2 rad in 1/30 s (3400 deg/s): the flips, and only them.
+    flips = lambda q: int((np.abs(np.diff(q[:, 7:], axis=0)).max(axis=1) > 2.0).sum())
+    assert flips(raw.qpos[0]) >= 6 and flips(fixed.qpos[0]) == 0
+    assert DataConfig().repair is True

@@ -15,17 +15,10 @@ from core.config_util import ConfigError
 from core.jobs import Budget, read_progress, read_status, run_training
 from core.ppo import ppo_config
 from core.sampling import EnvShards, SamplerConfig
-from core.training import build_problem, env_shards, resolve
+from sampling_checks import humanoid_iterations_match, numbers
 from toy_env import TOY_PPO, AlwaysDies, LosesWorkerOnce, PointMassEnv
 
 CFG = ppo_config("fast", **TOY_PPO)
-TIMING = {"wall_s", "time", "steps_per_s", "eta_s", "rollout_s", "update_s"}
-
-
-def numbers(job_dir):
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in read_progress(job_dir)]
-
-
 def test_processes_train_the_toy_task_like_the_local_backend_and_resume_across(tmp_path):
     shards = EnvShards(PointMassEnv, num_envs=16)
     for backend in ("local", "processes"):
@@ -45,16 +38,7 @@ def test_processes_train_the_toy_task_like_the_local_backend_and_resume_across(t
 
 
 def test_processes_humanoid_iterations_match_local(tmp_path):
-    job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
-                   "env": {"num_envs": 4, "num_threads": 1}, "ppo": {"samples_per_iter": 256}, "seed": 3})
-    clip, hum, ref = build_problem(job)
-    for backend in ("local", "processes"):
-        res = run_training(env_shards(job, hum, ref), job.ppo, Budget(iterations=2), tmp_path / backend,
-                           job_config=job.identity(), sampler=SamplerConfig(backend=backend, workers=2))
-        assert res.state == "done" and res.samples == 2 * 256
-    for a, b in zip(numbers(tmp_path / "local"), numbers(tmp_path / "processes")):
-        for key in ("reward_mean", "imitation_return", "episode_len", "policy_loss", "value_loss"):
-            assert a[key] == pytest.approx(b[key], rel=1e-5, abs=1e-7), key
+    humanoid_iterations_match(tmp_path, ("local", "processes"), seed=3)
 
 
 def test_a_dead_worker_process_is_replaced_and_the_iteration_completes(tmp_path):
@@ -143,3 +127,21 @@ def test_cli_job_on_processes_stops_on_sigterm_and_leaves_no_process_after_sigki
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert read_status(tmp_path / "kill")["state"] == "done"
+
+
+def test_blender_training_with_two_cpu_threads_runs_two_worker_processes(tmp_path):
+    """The add-on (here its headless batch.py) turns the CPU-threads preference into workers."""
+    from blender.runner import BPY_PYTHON
+    from core.jobs import load_checkpoint
+
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
+    job = tmp_path / "job"
+    proc = subprocess.run([BPY_PYTHON, str(ROOT / "rfc_blender" / "batch.py"), "import",
+                           str(mocap("cmu/amc/05_06.amc")), "--asf", str(mocap("cmu/asf/08.asf")), "+", "train",
+                           "--iterations", "1", "--tiny", "--threads", "2", "--job-dir", str(job)],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    saved = json.loads((job / "config.json").read_text())
+    assert saved["sampler"]["backend"] == "processes" and saved["sampler"]["workers"] == 2
+    assert read_status(job)["state"] == "done" and len(read_progress(job)) == 1
+    assert len(load_checkpoint(job)[2]["workers"]) == 2

@@ -20,11 +20,10 @@ from core.jobs import Budget, load_checkpoint, read_progress, read_status, run_t
 from core.ppo import ppo_config
 from core.ray_cluster import init_local
 from core.sampling import EnvShards, SamplerConfig
-from core.training import build_problem, env_shards, resolve
+from sampling_checks import humanoid_iterations_match, numbers
 from toy_env import TOY_PPO, LosesWorkerOnce, PointMassEnv
 
 CFG = ppo_config("fast", **TOY_PPO)
-TIMING = {"wall_s", "time", "steps_per_s", "eta_s", "rollout_s", "update_s"}
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -33,10 +32,6 @@ def cluster():
     init_local(num_cpus=2, object_store_memory=300 * 2**20)
     yield
     ray.shutdown()
-
-
-def numbers(job_dir):
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in read_progress(job_dir)]
 
 
 def policy_weights(job_dir):
@@ -68,17 +63,7 @@ def test_ray_trains_the_toy_task_like_the_local_backend(tmp_path):
 
 
 def test_ray_humanoid_iteration_matches_local(tmp_path):
-    job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
-                   "env": {"num_envs": 4, "num_threads": 1}, "ppo": {"samples_per_iter": 256}, "seed": 2})
-    clip, hum, ref = build_problem(job)
-    for backend in ("local", "ray"):
-        res = run_training(env_shards(job, hum, ref), job.ppo, Budget(iterations=2), tmp_path / backend,
-                           job_config=job.identity(), sampler=SamplerConfig(backend=backend, workers=2))
-        assert res.state == "done" and res.samples == 2 * 256
-    local, remote = numbers(tmp_path / "local"), numbers(tmp_path / "ray")
-    for a, b in zip(local, remote):
-        for key in ("reward_mean", "imitation_return", "episode_len", "policy_loss", "value_loss"):
-            assert a[key] == pytest.approx(b[key], rel=1e-5, abs=1e-7), key
+    humanoid_iterations_match(tmp_path, ("local", "ray"), seed=2)
     assert_same_policy(tmp_path / "local", tmp_path / "ray", atol=1e-5)
 
 

@@ -60,7 +60,10 @@ def run(args):
         paths, dropped = list(first["test_paths"]), []
     if not paths:
         raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
-    data = load_clips(paths, args.asf, models[0][1].meta["job"]["data"]["fps"], signature=first["signature"])
+    trained_on = models[0][1].meta["job"]["data"]
+    # held-out clips prepared as the models' training clips were (older models: unrepaired)
+    data = load_clips(paths, args.asf, trained_on["fps"], signature=first["signature"],
+                      repair=trained_on.get("repair", False))
     rows, info = compare(models, data, args.samples, args.stride, args.seed, dropped, physics)
     if args.json:
         print(json.dumps({"rows": rows, "info": info}, sort_keys=True))

@@ -1,8 +1,8 @@
 """`python -m core train (CONFIG.json | --clip FILE [--asf ASF]) --job-dir DIR [options] [--resume]`."""
 import json
 import os
-import sys
 
+from ..envs.config import REWARD_PRESETS
 from ..sampling.cli_flags import add_sampling_flags, apply_sampling_flags
 
 
@@ -19,7 +19,9 @@ def add_parser(subparsers):
     p.add_argument("--minutes", type=float, help="budget in minutes of training")
     p.add_argument("--iterations", type=int, help="budget in PPO iterations")
     p.add_argument("--preset", choices=("fast", "paper"), help="PPO preset (default fast)")
-    p.add_argument("--reward", choices=("ballet", "acrobatics"), help="reward preset (default ballet)")
+    p.add_argument("--reward", choices=tuple(REWARD_PRESETS),
+                   help="reward preset (default ballet: the paper's plus the root's floor position; "
+                        "ballet-paper: exactly the paper's)")
     p.add_argument("--envs", type=int, help="environments stepped together")
     p.add_argument("--threads", type=int, help="threads stepping the simulation")
     p.add_argument("--seed", type=int)

@@ -72,9 +72,16 @@ def run(args):
         raise ConfigError("set a budget: --minutes, --iterations or --windows")
     budget = from_dict(Budget, budget_raw)
     job = from_dict(KinematicJobConfig, raw)
-    data = load_clips(job.data.clips, job.data.asf, job.data.fps)  # every clip checked before the job dir is touched
+    # every clip checked before the job dir is touched
+    data = load_clips(job.data.clips, job.data.asf, job.data.fps, repair=job.data.repair)
     os.makedirs(args.job_dir, exist_ok=True)
     write_json(os.path.join(args.job_dir, "config.json"), dict(to_dict(job), budget=to_dict(budget)))
+    write_json(os.path.join(args.job_dir, "repairs.json"),
+               {name: [r.to_dict() for r in fixed] for name, fixed in data.repairs.items()})
+    if data.repairs and not args.quiet:
+        count = sum(len(fixed) for fixed in data.repairs.values())
+        print(f"repaired {count} glitch(es) in {len(data.repairs)} of {len(data.names)} clips (see repairs.json)",
+              flush=True)
 
     def on_iteration(rec):
         if not args.quiet:

@@ -45,7 +45,11 @@ class RewardConfig:
 
 
 REWARD_PRESETS = {
-    "ballet": {},
+    # The paper's ballet weights plus the root's horizontal position (ours): without it the
+    # reward is blind to where the dancer is, and a 10-minute 05_06 policy drifted 2 m
+    # sideways (world MPJPE 1026 mm; 484 mm with this term and env.observe_target).
+    "ballet": dict(w_root_xy=0.1),
+    "ballet-paper": {},
     "acrobatics": dict(w_pose=0.3, w_vel=0.1, w_ee=0.45, w_root=0.0, w_root_vel=0.0, w_com=0.1, w_residual=0.05,
                        k_vel=0.005, k_ee=5.0, k_com=100.0),
 }
@@ -90,7 +94,7 @@ class EnvConfig:
     """Radians of PD target per unit of action (with 'fixed' base: half the joint's clip range at least)."""
     policy_fps: float = 30.0
     """Control rate; the simulation substeps timestep * policy_fps times per action."""
-    observe_target: bool = False
+    observe_target: bool = True
     """Add the reference frame the policy steps to, seen from the humanoid (hinge angles,
     root height, root offset and heading), to the observation (core/envs/imitation.py). The
     dual-policy env always observes its forecast."""

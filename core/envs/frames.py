@@ -2,12 +2,12 @@
 character faces. Quaternions (w, x, y, z), batched over leading dimensions."""
 import numpy as np
 
-from ..rotations import quat_conj
+from ..rotations import cross3, quat_conj
 
 
 def heading_quat(q):
     """Rotation about world z by the root's yaw: q (..., 4) -> (..., 4)."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     # The yaw of the root's rotated x axis.
     yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     out = np.zeros(q.shape)
@@ -18,8 +18,8 @@ def heading_quat(q):
 def rotate(q, v):
     """Rotate vectors v (..., 3) by unit quaternions q (..., 4): v + 2w (u x v) + 2 u x (u x v)."""
     w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * cross3(u, v)
+    return v + w * t + cross3(u, t)
 
 
 def inverse_rotate(q, v):

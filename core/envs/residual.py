@@ -9,6 +9,7 @@ off: nothing (the DeepMimic baseline).
 """
 import numpy as np
 
+from ..rotations import cross3
 from .frames import heading_quat, inverse_rotate, rotate
 
 ACTION_DIMS = {"off": lambda m: 0, "implicit": lambda m: 6, "explicit": lambda m: 6 * m}
@@ -46,7 +47,7 @@ class ResidualForces:
         p_local = self.contact_range * np.clip(a[..., 3:6], -1.0, 1.0)
         force = np.einsum("nmij,nmj->nmi", xmat, f_local)
         point = xpos + np.einsum("nmij,nmj->nmi", xmat, p_local)
-        torque = np.cross(point - xipos, force)
+        torque = cross3(point - xipos, force)
         return {"force": force, "point": point, "torque": torque, "qfrc_root": None,
                 "xfrc": np.concatenate([force, torque], axis=2)}
 

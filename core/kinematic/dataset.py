@@ -50,6 +50,9 @@ class DataConfig:
     """Explicit held-out clip names (file names without folder); overrides test_fraction."""
     stride: int = 1
     """Frames between the starts of consecutive training windows."""
+    repair: bool = True
+    """Blend over mocap glitches (joints turning faster than a body can; core.mocap.repair,
+    default settings) before training, as the imitation jobs do."""
 
 
 def expand_clips(patterns):
@@ -97,26 +100,34 @@ class ClipData:
     humanoid: object
     signature: dict
     fps: float
+    repairs: dict = dataclasses.field(default_factory=dict)
+    """{clip name: [core.mocap.repair.Repair]} of the clips that had glitches."""
 
     @property
     def layout(self):
         return PoseLayout.for_nq(self.qpos[0].shape[1])
 
 
-def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None):
+def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=True):
     """Read and convert clips; build the humanoid from the first unless one is given.
 
-    `signature` (from a trained model) is the skeleton every clip must match.
+    `signature` (from a trained model) is the skeleton every clip must match; `repair`:
+    blend over each clip's glitches first (core.mocap.repair), listed in ClipData.repairs.
     """
     from ..humanoid import build
     from ..mocap import load
+    from ..mocap.repair import RepairConfig, repair_glitches
     from ..reference import clip_qpos
 
     if not paths:
         raise DatasetError("no clips given")
-    out_q, out_f, names = [], [], []
+    out_q, out_f, names, repairs = [], [], [], {}
     for path in paths:
         clip = load(path, asf=asf) if str(path).lower().endswith(".amc") else load(path)
+        if repair:
+            clip, fixed = repair_glitches(clip, RepairConfig())
+            if fixed:
+                repairs[os.path.basename(path)] = fixed
         sig = skeleton_signature(clip.skeleton)
         if signature is None:
             signature = sig
@@ -132,7 +143,7 @@ def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None):
         names.append(os.path.basename(path))
     if len(set(names)) != len(names):
         raise DatasetError("two clips have the same file name; the split is by file name")
-    return ClipData(list(paths), names, out_q, out_f, humanoid, signature, float(fps))
+    return ClipData(list(paths), names, out_q, out_f, humanoid, signature, float(fps), repairs)
 
 
 def motion_kind(name):
