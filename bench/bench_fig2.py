@@ -11,7 +11,7 @@ The paper's claim: both RFC modes learn faster and end higher than the baseline.
 budgets on a shared 2-core machine say little about where the curves end; raise --samples.
 
 Run: .venv/bin/python bench/bench_fig2.py [--samples 81920 | --minutes M] [--clip FILE --asf ASF]
-     [--seed 0] [--modes off implicit explicit] [--job-root DIR] [--rows 10]
+     [--seed 0] [--threads 2] [--modes off implicit explicit] [--job-root DIR] [--rows 10]
 Default: 20 PPO iterations of 4,096 samples per mode, ~1 min each here.
 """
 import argparse
@@ -36,7 +36,7 @@ LAST = 3
 
 def train(mode, args, job_dir):
     cmd = [sys.executable, "-m", "core", "train", "--clip", args.clip, "--job-dir", job_dir, "--mode", mode,
-           "--seed", str(args.seed), "--quiet"]
+           "--seed", str(args.seed), "--threads", str(args.threads), "--quiet"]
     if args.asf:
         cmd += ["--asf", args.asf]
     cmd += ["--minutes", str(args.minutes)] if args.minutes else ["--samples", str(args.samples)]
@@ -71,6 +71,7 @@ def main():
     p.add_argument("--samples", type=int, default=81920, help="sample budget per mode (default 20 x 4096)")
     p.add_argument("--minutes", type=float, help="a time budget per mode instead (modes then differ in samples)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=2, help="simulation threads of each training (default 2)")
     p.add_argument("--modes", nargs="+", default=["off", "implicit", "explicit"],
                    choices=["off", "implicit", "explicit"])
     p.add_argument("--job-root", help="keep the job directories here (default: a temporary directory)")
@@ -90,7 +91,7 @@ def main():
     budget = f"{args.minutes:g} min" if args.minutes else f"{args.samples} samples"
     print(f"clip {os.path.basename(args.clip)}"
           f"{' on ' + os.path.basename(args.asf) if args.asf else ''}, seed {args.seed}, budget {budget} per mode, "
-          f"PPO preset 'fast'; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
+          f"PPO preset 'fast', {args.threads} thread(s); {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
     progress, wall, metrics = {}, {}, {}
     try:
         for mode in args.modes:

@@ -4,10 +4,10 @@ reference -> environments.
 The JSON config of a job (every key optional except `clip`; unknown keys are errors):
     {"clip": "05_06.amc", "asf": "08.asf", "up_axis": "auto", "units": "auto", "fps": null,
      "humanoid": {HumanoidConfig fields}, "env": {EnvConfig fields},
-     "reward_preset": "ballet", "reward": {RewardConfig overrides},
+     "reward_preset": "ballet" | "ballet-paper" | "acrobatics", "reward": {RewardConfig overrides},
      "ppo_preset": "fast", "ppo": {PPOConfig overrides},
      "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0,
-     "sampler": {"backend": "local" | "ray", "workers": 1, "address": null},   (core.sampling)
+     "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null},   (core.sampling)
      "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25}}   (core.mocap.repair)
 """
 import dataclasses

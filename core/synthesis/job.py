@@ -1,7 +1,7 @@
 """The control-policy job of dual-policy control: config, and what it builds.
 
 Config JSON (unknown keys are errors):
-    {"kinematic": "jobs/cvae", "segments": 5, "env": {EnvConfig}, "reward_preset": "ballet",
+    {"kinematic": "jobs/cvae", "segments": 5, "env": {EnvConfig}, "reward_preset": "ballet-paper",
      "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0,
      "sampler": {"backend": "local" | "ray", "workers": 1, "address": null}}   (core.sampling)
 The clips, their skeleton and the train/test split are the kinematic model's.
@@ -20,6 +20,9 @@ from ..jobs import Budget
 from ..ppo.config import ppo_config
 from ..sampling import EnvShards, SamplerConfig
 
+DUAL_REWARD_PRESET = "ballet-paper"
+"""The paper's weights: a forecast has no place on the floor to keep to (each segment starts
+from wherever the humanoid is), so the imitation jobs' root-position term does not apply."""
 TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed",
             "sampler"}
 
@@ -51,8 +54,8 @@ def resolve_dual(raw):
     ppo.setdefault("seed", seed)
     return DualJob(kinematic=os.path.abspath(raw["kinematic"]), segments=int(raw.get("segments", 5)),
                    env=from_dict(EnvConfig, raw.get("env") or {}, "env"),
-                   reward_preset=raw.get("reward_preset", "ballet"),
-                   reward=reward_config(raw.get("reward_preset", "ballet"), **(raw.get("reward") or {})),
+                   reward_preset=raw.get("reward_preset", DUAL_REWARD_PRESET),
+                   reward=reward_config(raw.get("reward_preset", DUAL_REWARD_PRESET), **(raw.get("reward") or {})),
                    ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                    budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
                    sampler=from_dict(SamplerConfig, raw.get("sampler") or {}, "sampler"))
