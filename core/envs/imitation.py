@@ -27,6 +27,14 @@ DEFAULT_EXPLICIT_ROLES = ("pelvis", "foot")
 BADQACC = mujoco.mjtWarning.mjWARN_BADQACC
 
 
+def tracking_obs(qpos, target, head):
+    """A target frame seen from the humanoid: its hinge angles relative to the humanoid's (H),
+    its root height (1) and its root position relative to the humanoid's in the heading frame
+    (3, m). qpos, target: (N, nq); head: (N, 4) the humanoid's heading -> (N, H + 4)."""
+    offset = inverse_rotate(head, target[:, :3] - qpos[:, :3])
+    return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset], axis=1)
+
+
 class ImitationEnv:
     """Batched imitation environment implementing the VecEnv protocol of core.ppo.rollout."""
 
@@ -277,11 +285,10 @@ class ImitationEnv:
         if not self.config.observe_target:
             return np.zeros((qpos.shape[0], 0))
         target = self._ref_next_qpos()
-        offset = inverse_rotate(head, target[:, :3] - qpos[:, :3])
-        rel = quat_mul(quat_conj(head), heading_quat(target[:, 3:7]))  # yaw-only: (cos, 0, 0, sin) of half
+        # Both headings are rotations about z, so their difference is (cos(a/2), 0, 0, sin(a/2)).
+        rel = quat_mul(quat_conj(head), heading_quat(target[:, 3:7]))
         yaw = 2.0 * np.arctan2(rel[:, 3], rel[:, 0])
-        return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset,
-                               np.sin(yaw)[:, None], np.cos(yaw)[:, None]], axis=1)
+        return np.concatenate([tracking_obs(qpos, target, head), np.sin(yaw)[:, None], np.cos(yaw)[:, None]], axis=1)
 
     def _reward(self, s, res_a):
         """(total (N,), imitation without the residual term (N,), {term: (N,)})."""

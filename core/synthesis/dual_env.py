@@ -14,8 +14,7 @@ policy knows which of the CVAE's futures it is tracking.
 import mujoco
 import numpy as np
 
-from ..envs.frames import inverse_rotate
-from ..envs.imitation import ImitationEnv
+from ..envs.imitation import ImitationEnv, tracking_obs
 from .segments import reference_from_qpos, tracking_arrays
 
 
@@ -40,7 +39,7 @@ class DualEnv(ImitationEnv):
         data_low = min(float(clips.qpos[i][:, 2].min()) for i in self.train) + self.lift
         super().__init__(humanoid, ref, config, reward, seed)
         self.fall_z = data_low - self.config.fall_margin_m
-        n, f = self.num_envs, self.future
+        n = self.num_envs
         self.history = np.zeros((n, self.past, self.model.nq))
         self.seg = {}
         self.k = np.zeros(n, dtype=int)
@@ -132,11 +131,9 @@ class DualEnv(ImitationEnv):
         return self.nh + 4 + self.forecaster.z_dim
 
     def _target_obs(self, s, head):
-        """The forecast frame the policy steps to (hinge angles relative to the humanoid's,
-        root height, root offset in the heading frame) and the segment's z: (N, H + 4 + z_dim)."""
-        qpos, target = s["qpos"], self._ref_next_qpos()
-        offset = inverse_rotate(head, target[:, :3] - qpos[:, :3])
-        return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset, self.z], axis=1)
+        """The forecast frame the policy steps to (imitation.tracking_obs) and the segment's z:
+        (N, H + 4 + z_dim)."""
+        return np.concatenate([tracking_obs(s["qpos"], self._ref_next_qpos(), head), self.z], axis=1)
 
     def reset(self, seed=None):
         if seed is not None:
