@@ -22,7 +22,7 @@ from .jobs import Budget
 from .mocap.repair import RepairConfig
 from .ppo.config import ppo_config
 from .sampling import EnvShards, SamplerConfig
-from .sampling.config import RESUME_FREE
+from .sampling.config import RESUME_FREE, sampler_from_config
 
 TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward_preset", "reward",
             "ppo_preset", "ppo", "budget", "seed", "sampler", "repair"}
@@ -100,15 +100,16 @@ def resolve(raw, base_dir=None):
         raise ConfigError("'reward' and 'ppo' must be objects of settings")
     ppo = dict(ppo)
     ppo.setdefault("seed", seed)
+    env = from_dict(EnvConfig, raw.get("env") or {}, "env")
     return Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
                units=raw.get("units", "auto"), fps=raw.get("fps"),
                humanoid=from_dict(HumanoidConfig, raw.get("humanoid") or {}, "humanoid"),
-               env=from_dict(EnvConfig, raw.get("env") or {}, "env"),
+               env=env,
                reward_preset=raw.get("reward_preset", "ballet"),
                reward=reward_config(raw.get("reward_preset", "ballet"), **reward),
                ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed,
-               sampler=from_dict(SamplerConfig, raw.get("sampler") or {}, "sampler"),
+               sampler=sampler_from_config(raw.get("sampler"), env),
                repair=from_dict(RepairConfig, raw.get("repair") or {}, "repair"))
 
 

@@ -46,15 +46,14 @@ def training_python(context=None, python=None):
 
 
 def sampler_section(context=None):
-    """The `sampler` section new training jobs get: Ray when a cluster and workers are set;
-    else, with 2+ CPU threads, one worker process per thread (faster than threads in one
-    process: the per-step Python runs in parallel too, bench/bench_throughput.py); else None."""
+    """The `sampler` section new training jobs get: Ray when a cluster and workers are set, else
+    None (the engine's default: one worker process per CPU thread when there are 2 or more,
+    core.sampling.config.sampler_from_config)."""
     p = get(context)
     address, workers = (getattr(p, "ray_address", "") or "").strip(), int(getattr(p, "ray_workers", 0) or 0)
-    if address and workers >= 1:
-        return {"backend": "ray", "workers": workers, "address": address}
-    threads = int(getattr(p, "threads", 1) or 1)
-    return {"backend": "processes", "workers": threads} if threads >= 2 else None
+    if not address or workers < 1:
+        return None
+    return {"backend": "ray", "workers": workers, "address": address}
 
 
 def get(context=None):

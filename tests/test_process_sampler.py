@@ -15,6 +15,7 @@ from core.config_util import ConfigError
 from core.jobs import Budget, read_progress, read_status, run_training
 from core.ppo import ppo_config
 from core.sampling import EnvShards, SamplerConfig
+from core.training import resolve
 from sampling_checks import humanoid_iterations_match, numbers
 from toy_env import TOY_PPO, AlwaysDies, LosesWorkerOnce, PointMassEnv
 
@@ -39,6 +40,14 @@ def test_processes_train_the_toy_task_like_the_local_backend_and_resume_across(t
 
 def test_processes_humanoid_iterations_match_local(tmp_path):
     humanoid_iterations_match(tmp_path, ("local", "processes"), seed=3)
+
+
+def test_jobs_with_two_or_more_threads_default_to_one_worker_process_per_thread():
+    base = {"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf"))}
+    assert resolve(dict(base, env={"num_threads": 2})).sampler == SamplerConfig(backend="processes", workers=2)
+    assert resolve(dict(base, env={"num_threads": 1})).sampler == SamplerConfig()
+    explicit = {"backend": "local", "workers": 1}
+    assert resolve(dict(base, env={"num_threads": 2}, sampler=explicit)).sampler == SamplerConfig()
 
 
 def test_a_dead_worker_process_is_replaced_and_the_iteration_completes(tmp_path):

@@ -44,5 +44,17 @@ class SamplerConfig:
             raise ConfigError("sampler.max_worker_restarts must be >= 0")
 
 
+def sampler_from_config(raw_sampler, env):
+    """The job's SamplerConfig: its `sampler` section, or when it has none, one worker process
+    per simulation thread (env.num_threads >= 2): faster than threads in one process, since the
+    per-step Python (observations, rewards, the policy) runs in parallel too (0.78 against 0.63
+    of raw mj_step at 32 envs on 2 cores, bench/bench_throughput.py). One thread: local."""
+    from ..config_util import from_dict
+
+    if not raw_sampler and env.num_threads >= 2 and env.num_envs >= env.num_threads:
+        raw_sampler = {"backend": "processes", "workers": env.num_threads}
+    return from_dict(SamplerConfig, raw_sampler or {}, "sampler")
+
+
 RESUME_FREE = ("backend", "address", "cpus_per_worker", "max_worker_restarts")
 """Sampler settings a resume may change (they move the work, not what is learned)."""

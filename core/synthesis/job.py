@@ -3,7 +3,8 @@
 Config JSON (unknown keys are errors):
     {"kinematic": "jobs/cvae", "segments": 5, "env": {EnvConfig}, "reward_preset": "ballet-paper",
      "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0,
-     "sampler": {"backend": "local" | "ray", "workers": 1, "address": null}}   (core.sampling)
+     "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null}}
+     (core.sampling; no section: one worker process per env.num_threads when 2 or more)
 The clips, their skeleton and the train/test split are the kinematic model's.
 """
 import dataclasses
@@ -19,6 +20,7 @@ from ..envs.config import EnvConfig, reward_config
 from ..jobs import Budget
 from ..ppo.config import ppo_config
 from ..sampling import EnvShards, SamplerConfig
+from ..sampling.config import sampler_from_config
 
 DUAL_REWARD_PRESET = "ballet-paper"
 """The paper's weights: a forecast has no place on the floor to keep to (each segment starts
@@ -52,13 +54,14 @@ def resolve_dual(raw):
     seed = int(raw.get("seed", 0))
     ppo = dict(raw.get("ppo") or {})
     ppo.setdefault("seed", seed)
+    env = from_dict(EnvConfig, raw.get("env") or {}, "env")
     return DualJob(kinematic=os.path.abspath(raw["kinematic"]), segments=int(raw.get("segments", 5)),
-                   env=from_dict(EnvConfig, raw.get("env") or {}, "env"),
+                   env=env,
                    reward_preset=raw.get("reward_preset", DUAL_REWARD_PRESET),
                    reward=reward_config(raw.get("reward_preset", DUAL_REWARD_PRESET), **(raw.get("reward") or {})),
                    ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                    budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
-                   sampler=from_dict(SamplerConfig, raw.get("sampler") or {}, "sampler"))
+                   sampler=sampler_from_config(raw.get("sampler"), env))
 
 
 @dataclasses.dataclass
