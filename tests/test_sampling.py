@@ -122,10 +122,14 @@ def test_sampler_config_is_checked_and_where_it_runs_may_change_on_resume():
         resolve({"clip": "x.bvh", "sampler": {"nodes": 3}})
     with pytest.raises(ConfigError, match="workers"):
         resolve({"clip": "x.bvh", "sampler": {"workers": 0}})
-    local = resolve({"clip": "x.bvh"})
-    ray = resolve({"clip": "x.bvh", "sampler": {"backend": "ray", "address": "auto"}})
+    one_thread = {"clip": "x.bvh", "env": {"num_threads": 1}}
+    local = resolve(one_thread)
+    ray = resolve(dict(one_thread, sampler={"backend": "ray", "address": "auto"}))
     assert local.sampler == SamplerConfig() and local.identity() == ray.identity()
-    assert local.identity() != resolve({"clip": "x.bvh", "sampler": {"workers": 2}}).identity()
+    assert local.identity() != resolve(dict(one_thread, sampler={"workers": 2})).identity()
+    # Two threads, no section: two worker processes, the same shards as two workers anywhere.
+    two = resolve({"clip": "x.bvh"})
+    assert two.identity() == resolve(dict(one_thread, sampler={"backend": "ray", "workers": 2})).identity()
 
 
 def test_local_backend_needs_no_ray_and_ray_backend_says_how_to_install(tmp_path):
