@@ -1,7 +1,7 @@
 """A short real RFC training on the humanoid: the imitation return rises.
 
 Seeded and single-threaded in torch, so the numbers are the same on every run of the same
-machine and library versions; 24 iterations (~98k samples of RFC-Implicit) rise 7.4 -> 10.7 with the fast preset.
+machine and library versions; 24 iterations (~98k samples of RFC-Implicit) rise 8.3 -> 11.3 with the fast preset.
 """
 import json
 
