@@ -65,3 +65,14 @@ def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
 def test_synthesize_refuses_a_directory_without_policy(tmp_path):
     proc = core("synthesize", tmp_path, "--seconds", 1, "--out", tmp_path / "x.npz")
     assert proc.returncode != 0 and "policy.pt" in proc.stderr and not (tmp_path / "x.npz").exists()
+
+
+def test_synthesis_samples_the_policy_reproducibly_or_plays_its_mean(dual_job):
+    from core.synthesis.synthesize import load_synthesizer, synthesize
+
+    synth = load_synthesizer(dual_job)
+    a, b = synthesize(synth, 2, seed=1), synthesize(synth, 2, seed=1)
+    np.testing.assert_array_equal(a["qpos"], b["qpos"])  # the action noise is seeded
+    mean = synthesize(synth, 2, seed=1, mean_action=True)
+    assert not np.allclose(a["qpos"], mean["qpos"])
+    np.testing.assert_array_equal(mean["qpos"], synthesize(synth, 2, seed=1, mean_action=True)["qpos"])

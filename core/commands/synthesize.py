@@ -1,4 +1,4 @@
-"""`python -m core synthesize DIR --seconds S --seed N --out result.npz [--json]`."""
+"""`python -m core synthesize DIR --seconds S --seed N --out result.npz [--mean-action] [--json]`."""
 import json
 import os
 
@@ -11,6 +11,8 @@ def add_parser(subparsers):
     p.add_argument("--seconds", type=float, default=60.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="result .npz to write")
+    p.add_argument("--mean-action", action="store_true",
+                   help="play the control policy's mean action (default: sample it, as in training: fewer falls)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -22,7 +24,7 @@ def run(args):
         raise CommandError(f"{args.job_dir}: no policy.pt (train it with python -m core train-dual)")
     if not args.seconds > 0:
         raise CommandError("--seconds must be positive")
-    run_ = synthesize(args.job_dir, args.seconds, args.seed)
+    run_ = synthesize(args.job_dir, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
     figures = {"seconds": args.seconds, "frames": int(run_["qpos"].shape[0]), "falls": int(run_["falls"]),
                "wall_s": round(run_["wall_s"], 2), "realtime_factor": round(run_["realtime_factor"], 1),

@@ -7,6 +7,11 @@ writes nothing itself; `save_result` writes the evaluate layout (qpos, body_pos,
 residual_force, residual_point, foot_contact, ref_body_pos, body_names, fps), so the same
 bake code applies. A fall is counted and the character restarts from a fresh stretch of
 the data, so the result always has the length asked for.
+
+Actions are drawn from the control policy's Gaussian (its fixed std, seeded by `seed`), as
+in training, not its mean: the trained policy falls 3-4 times less that way (600 s of the
+160-minute Bandai policy: 8 and 15 falls against 35 and 38 with the mean action; the noise
+is 0.1 of an action unit, 0.05 rad of PD target). `mean_action=True` plays the mean.
 """
 import dataclasses
 import os
@@ -38,9 +43,14 @@ def load_synthesizer(job_dir):
     return Synthesizer(job, build_dual(job), load_policy(job_dir))
 
 
-def synthesize(synthesizer, seconds, seed=0, progress=None):
+ACTION_SEED_OFFSET = 104_729
+"""The action noise's stream: seed + this (apart from the env's and the forecasts' streams)."""
+
+
+def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
     """Play for `seconds` (simulated) from a Synthesizer or a job folder; returns dict of
-    arrays plus falls, wall_s, speed."""
+    arrays plus falls, wall_s, speed. Actions are sampled from the policy (see the module
+    docstring) unless mean_action."""
     from .job import make_dual_env
 
     if not isinstance(synthesizer, Synthesizer):
@@ -54,9 +64,12 @@ def synthesize(synthesizer, seconds, seed=0, progress=None):
     rec.record()
     ref_pos = [env.seg["qpos"][0, 0, :3].copy()]
     steps = int(round(seconds * env.config.policy_fps))
+    std = np.exp(np.asarray(policy.meta["log_std"], dtype=np.float64)) * (0.0 if mean_action else 1.0)
+    noise = np.random.default_rng(int(seed) + ACTION_SEED_OFFSET)
     falls, t0 = 0, time.perf_counter()
     for k in range(steps):
-        obs, _, done, info = env.step(policy_action(policy, obs))
+        action = policy_action(policy, obs)
+        obs, _, done, info = env.step(action + std * noise.standard_normal(action.shape))
         obs = obs[0]
         rec.record(info["residual_vectors"][0], info["residual_points"][0])
         ref_pos.append(env._ref_now()["qpos"][0, :3].copy())
