@@ -9,7 +9,7 @@ bake code applies. A fall is counted and the character restarts from a fresh str
 the data, so the result always has the length asked for.
 
 Actions are drawn from the control policy's Gaussian (its fixed std, seeded by `seed`), as
-in training, not its mean: the trained policy falls 3-4 times less that way (600 s of the
+in training, not its mean: the trained policy falls about 3 times less that way (600 s of the
 160-minute Bandai policy: 13 and 14 falls for seeds 1 and 2 against 35 and 38 with the mean action; the noise
 is 0.1 of an action unit, 0.05 rad of PD target). `mean_action=True` plays the mean.
 """
