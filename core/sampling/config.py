@@ -9,7 +9,7 @@ a cluster (ray) and, with the same seed and workers, learn the same policy.
 """
 import dataclasses
 
-from ..config_util import ConfigError
+from ..config_util import ConfigError, from_dict
 
 BACKENDS = ("local", "processes", "ray")
 
@@ -49,8 +49,6 @@ def sampler_from_config(raw_sampler, env):
     per simulation thread (env.num_threads >= 2): faster than threads in one process, since the
     per-step Python (observations, rewards, the policy) runs in parallel too (0.78 against 0.63
     of raw mj_step at 32 envs on 2 cores, bench/bench_throughput.py). One thread: local."""
-    from ..config_util import from_dict
-
     if not raw_sampler and env.num_threads >= 2 and env.num_envs >= env.num_threads:
         raw_sampler = {"backend": "processes", "workers": env.num_threads}
     return from_dict(SamplerConfig, raw_sampler or {}, "sampler")

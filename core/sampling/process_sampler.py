@@ -88,6 +88,11 @@ class _Child:
             raise value
         return value
 
+    def call(self, name, *args):
+        """Send one call and wait for its answer."""
+        self.send(name, *args)
+        return self.receive()
+
     def drain(self):
         """Drop answers still owed to an abandoned call (an iteration stopped mid-way)."""
         while self.pending:
@@ -136,12 +141,10 @@ class ProcessSampler(Sampler):
         old.process.kill()
         old.process.join(timeout=5)
         child = self.children[shard] = self._start(shard)
-        child.receive()
+        child.receive()  # its spec: built
         if self.worker_states[shard] is not None:
-            child.send("load_state_dict", self.worker_states[shard])
-            child.receive()
-        child.send("reset", None)
-        child.receive()
+            child.call("load_state_dict", self.worker_states[shard])
+        child.call("reset", None)
         return child
 
     def _sample(self, weights, T, should_stop):

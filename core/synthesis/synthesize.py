@@ -64,12 +64,14 @@ def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
     rec.record()
     ref_pos = [env.seg["qpos"][0, 0, :3].copy()]
     steps = int(round(seconds * env.config.policy_fps))
-    std = np.exp(np.asarray(policy.meta["log_std"], dtype=np.float64)) * (0.0 if mean_action else 1.0)
+    std = np.exp(np.asarray(policy.meta["log_std"], dtype=np.float64))
     noise = np.random.default_rng(int(seed) + ACTION_SEED_OFFSET)
     falls, t0 = 0, time.perf_counter()
     for k in range(steps):
         action = policy_action(policy, obs)
-        obs, _, done, info = env.step(action + std * noise.standard_normal(action.shape))
+        if not mean_action:
+            action = action + std * noise.standard_normal(action.shape)
+        obs, _, done, info = env.step(action)
         obs = obs[0]
         rec.record(info["residual_vectors"][0], info["residual_points"][0])
         ref_pos.append(env._ref_now()["qpos"][0, :3].copy())
