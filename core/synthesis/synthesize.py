@@ -10,7 +10,9 @@ the data, so the result always has the length asked for.
 
 Actions are drawn from the control policy's Gaussian (its fixed std, seeded by `seed`), as
 in training, not its mean: the trained policy falls about 3 times less that way (600 s of the
-160-minute Bandai policy: 13 and 14 falls for seeds 1 and 2 against 35 and 38 with the mean action; the noise
+160-minute Bandai policy: 7-18 falls in four runs of seed 1 and 14 for seed 2, against 35 and 38
+with the mean action (runs of one seed part after ~90 s: bit-level float differences between
+processes grow in the chaotic dynamics; within a process a seed repeats exactly); the noise
 is 0.1 of an action unit, 0.05 rad of PD target). `mean_action=True` plays the mean.
 """
 import dataclasses
