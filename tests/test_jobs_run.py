@@ -98,6 +98,38 @@ def test_resume_refuses_changed_settings_and_fresh_start_refuses_a_used_dir(tmp_
     torch.set_num_threads(1)
 
 
+class WiderPointMass(PointMassEnv):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.dim = 3
+        self.obs_dim, self.act_dim = 6, 3
+        self.pos, self.target = np.zeros((self.num_envs, 3)), np.zeros((self.num_envs, 3))
+
+
+def test_warm_start_takes_the_networks_of_another_job_and_numbers_from_one(tmp_path):
+    run_training(PointMassEnv, CFG, Budget(iterations=3), tmp_path / "first")
+    lower_lr = ppo_config("fast", **{**TOY_PPO, "policy_lr": CFG.policy_lr / 2})
+    res = run_training(PointMassEnv, lower_lr, Budget(iterations=1), tmp_path / "next", init_from=tmp_path / "first")
+    assert (res.iteration, res.samples) == (1, 512)
+    meta, state, _ = load_checkpoint(tmp_path / "next")
+    assert meta["init_from"] == {"job_dir": str(tmp_path / "first"), "iteration": 3, "samples": 1536}
+    # One iteration from the first job's networks, not from a fresh start: the warm job's
+    # first update starts where the first job ended (its normalizer counts its samples too).
+    _, first_state, _ = load_checkpoint(tmp_path / "first")
+    assert state["normalizer"]["count"] > first_state["normalizer"]["count"]
+    fresh = run_training(PointMassEnv, lower_lr, Budget(iterations=1), tmp_path / "fresh")
+    _, fresh_state, _ = load_checkpoint(tmp_path / "fresh")
+    assert state["normalizer"]["count"] > fresh_state["normalizer"]["count"] and fresh.iteration == 1
+    assert state["opt_policy"]["param_groups"][0]["lr"] == CFG.policy_lr / 2  # a fresh optimizer, this config's rate
+    # A resume of the warm job keeps its origin; a job of other sizes is refused.
+    run_training(PointMassEnv, lower_lr, Budget(iterations=2), tmp_path / "next", resume=True, init_from=tmp_path / "x")
+    assert load_checkpoint(tmp_path / "next")[0]["init_from"]["iteration"] == 3
+    with pytest.raises(ConfigError, match="observations"):
+        run_training(WiderPointMass, CFG, Budget(iterations=1), tmp_path / "other", init_from=tmp_path / "first")
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path / "none", init_from=tmp_path / "missing")
+
+
 class Exploding(PointMassEnv):
     def step(self, actions):
         self.calls = getattr(self, "calls", 0) + 1

@@ -19,10 +19,13 @@ def test_dual_env_tracks_forecasts_in_segments(dual_job):
 
     job = resolve_dual(read_json(dual_job / "config.json"))
     problem = build_dual(job)
-    env = make_dual_env(job, problem, num_envs=2, segments=2, num_threads=1, init_noise=0.0, residual_mode="implicit")
+    # A band of root heights 1 m wide either side, and one body weight upwards: the humanoid
+    # neither falls nor leaves the band in one segment (it rises ~0.3 m in 2 s).
+    env = make_dual_env(job, problem, num_envs=2, segments=2, num_threads=1, init_noise=0.0, residual_mode="implicit",
+                        fall_margin_m=1.0)
     obs = env.reset(seed=3)
     hold = np.zeros((2, env.act_dim))
-    hold[:, env.nh + 2] = 1.0  # one body weight upwards: the humanoid stays up for the whole segment
+    hold[:, env.nh + 2] = 1.0
     zd = problem.forecaster.z_dim
     assert zd == 8  # the tiny CVAE's latent size
     assert obs.shape == (2, env.obs_dim) and env.obs_dim == 1 + 4 + 2 * env.nh + 6 + 1 + env.nh + 4 + zd
@@ -46,6 +49,29 @@ def test_dual_env_tracks_forecasts_in_segments(dual_job):
         assert np.array_equal(obs[i, -zd:], env.z[i]) and not np.allclose(env.z[i], first_z[i]), "a new z per segment"
 
 
+def test_leaving_the_data_heights_upwards_ends_an_episode(dual_job):
+    from core.synthesis.job import build_dual, make_dual_env, resolve_dual
+    from core.jobs.files import read_json
+
+    job = resolve_dual(read_json(dual_job / "config.json"))
+    problem = build_dual(job)
+    env = make_dual_env(job, problem, num_envs=2, segments=0, num_threads=1, init_noise=0.0, residual_mode="implicit")
+    top = max(float(problem.clips.qpos[i][:, 2].max()) for i in problem.train) + problem.lift_m
+    assert env.flight_z == pytest.approx(top + job.env.fall_margin_m)
+    env.reset(seed=0)
+    env.auto_reset = False
+    lift = np.zeros((2, env.act_dim))
+    lift[0, env.nh + 2] = 3.0  # env 0: three body weights upwards; env 1: no residual force
+    for step in range(30):
+        z_before = env.datas[0].qpos[2]
+        _, _, done, info = env.step(lift)
+        if done[0]:
+            break
+    assert done[0] and info["flew"][0] and info["fell"][0] and not info["unstable"][0]
+    assert env.datas[0].qpos[2] > env.flight_z >= z_before, "ends on the step that crosses the band's top"
+    assert not info["flew"][1]
+
+
 def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
     outs = []
     for seed in (1, 2):
@@ -54,10 +80,12 @@ def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
         assert proc.returncode == 0, proc.stderr
         fig = json.loads(proc.stdout.strip().splitlines()[-1])
         assert fig["frames"] == 121 and fig["realtime_factor"] > 1
+        assert fig["falls"] >= fig["flights"] + fig["blowups"] and fig["residual_force_mean_n"] >= 0
         with np.load(out) as z:
             for key in ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "body_names", "fps"):
                 assert key in z.files, key
             assert z["qpos"].shape[0] == 121 and np.isfinite(z["qpos"]).all()
+            assert z["restart_frames"].shape == (fig["falls"],) and (np.diff(z["restart_frames"]) > 0).all()
             outs.append(z["qpos"].copy())
     assert not np.allclose(outs[0], outs[1])
 

@@ -2,6 +2,8 @@
 import json
 import os
 
+import numpy as np
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser("synthesize", help="play kinematic + control policy for any length (new motion)",
@@ -27,6 +29,8 @@ def run(args):
     run_ = synthesize(args.job_dir, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
     figures = {"seconds": args.seconds, "frames": int(run_["qpos"].shape[0]), "falls": int(run_["falls"]),
+               "flights": int(run_["flights"]), "blowups": int(run_["blowups"]),
+               "residual_force_mean_n": round(float(np.linalg.norm(run_["residual_force"], axis=-1).sum(-1).mean()), 1),
                "wall_s": round(run_["wall_s"], 2), "realtime_factor": round(run_["realtime_factor"], 1),
                "distance_m": round(float(abs(run_["qpos"][-1, :2] - run_["qpos"][0, :2]).sum()), 2), "out": args.out}
     print(json.dumps(figures) if args.json else "\n".join(f"{k:16s} {v}" for k, v in figures.items()))

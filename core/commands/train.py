@@ -28,6 +28,8 @@ def add_parser(subparsers):
     add_sampling_flags(p)
     p.add_argument("--job-dir", required=True, help="where the config, progress, checkpoints and policy go")
     p.add_argument("--resume", action="store_true", help="continue the job in --job-dir from its last checkpoint")
+    p.add_argument("--init-from", metavar="JOB_DIR",
+                   help="warm start a new job from another job's last checkpoint (same observation and action sizes)")
     p.add_argument("--print-config", action="store_true", help="print the fully resolved config and exit")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stdout")
 
@@ -108,7 +110,8 @@ def run(args):
                   f"eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
 
     result = run_training(env_shards(job, hum, ref), job.ppo, job.budget, args.job_dir, resume=args.resume,
-                          job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler)
+                          job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
+                          init_from=args.init_from)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0

@@ -24,6 +24,8 @@ def add_parser(subparsers):
     add_sampling_flags(p)
     p.add_argument("--job-dir", required=True)
     p.add_argument("--resume", action="store_true")
+    p.add_argument("--init-from", metavar="JOB_DIR",
+                   help="warm start a new job from another job's last checkpoint (same observation and action sizes)")
     p.add_argument("--quiet", action="store_true")
 
 
@@ -71,7 +73,8 @@ def run(args):
                   f"len {rec.get('episode_len') or 0:6.1f}  eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
 
     result = run_training(dual_env_shards(job, problem), job.ppo, job.budget, args.job_dir, resume=args.resume,
-                          job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler)
+                          job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
+                          init_from=args.init_from)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0

@@ -141,6 +141,11 @@ class ImitationEnv:
         """Root height below which an env has fallen (scalar or (N,))."""
         return self.ref.lowest_root_z - self.config.fall_margin_m
 
+    def _flight_height(self):
+        """Root height above which an env has left the ground for good (scalar or (N,)): none
+        here, where the reference's own root height holds the humanoid down (the root term)."""
+        return np.inf
+
     def _end_of_step(self, done):
         """Called after rewards and episode ends are known, before the next observation."""
 
@@ -197,7 +202,8 @@ class ImitationEnv:
         state = self._gather()
         reward, imitation, terms = self._reward(state, res_a)
         unstable = blown | ~np.isfinite(state["qpos"]).all(axis=1) | ~np.isfinite(state["qvel"]).all(axis=1) | (state["qacc"] > self.config.max_qacc)
-        fell = state["qpos"][:, 2] < self._fall_height()
+        flew = state["qpos"][:, 2] > self._flight_height()
+        fell = (state["qpos"][:, 2] < self._fall_height()) | flew
         end = self._episode_end()
         done = unstable | fell | end
         truncated = end & ~unstable & ~fell
@@ -208,7 +214,7 @@ class ImitationEnv:
         obs[unstable] = 0.0
         info = {"terms": terms, "imitation_reward": imitation, "truncated": truncated, "unstable": unstable,
                 "residual_force": np.linalg.norm(wrench["force"], axis=2).sum(axis=1), "terminal_obs": obs.copy(),
-                "fell": fell, "residual_vectors": wrench["force"], "residual_points": wrench["point"]}
+                "fell": fell, "flew": flew, "residual_vectors": wrench["force"], "residual_points": wrench["point"]}
         self.unstable_total += int(unstable.sum())
         if done.any() and self.auto_reset:
             for i in np.flatnonzero(done):

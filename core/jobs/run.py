@@ -19,7 +19,9 @@ Stopping:
   - budget reached: policy.pt, status `done`.
 
 Resuming with a changed PPO config or job_config is refused (ConfigError naming the
-changed keys); the budget may change (e.g. to train longer). A resume with no checkpoint
+changed keys); the budget may change (e.g. to train longer). To go on with other settings
+(longer episodes, a lower learning rate), start a new job with `init_from`: a warm start from
+another job's last checkpoint (networks and normalizer; fresh optimizer, numbering from 1). A resume with no checkpoint
 yet (killed while starting) starts from scratch. Env episodes restart on resume (the
 simulator state mid-episode is not checkpointed); each sampling worker's random streams
 (episodes, action noise) continue via the sampler's state_dict (core.sampling).
@@ -82,8 +84,22 @@ def _load_compatible(job_dir, cfg_hash, fingerprint):
     return saved
 
 
+def _load_warm_start(init_from):
+    """(meta, ppo state) of the job to start from; FileNotFoundError if it has no checkpoint."""
+    if not has_checkpoint(init_from):
+        raise FileNotFoundError(f"{init_from}: no checkpoint to start from (init_from needs a trained job directory)")
+    meta, ppo_state, _ = load_checkpoint(init_from)
+    return meta, ppo_state
+
+
+def _check_dims(init_from, meta, sampling):
+    if (meta["obs_dim"], meta["act_dim"]) != (sampling.obs_dim, sampling.act_dim):
+        raise ConfigError(f"{init_from}: its policy sees {meta['obs_dim']} observations and acts on {meta['act_dim']}; "
+                          f"this job's env has {sampling.obs_dim} and {sampling.act_dim}")
+
+
 def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
-                 job_config=None, on_iteration=None, stop_flag=None, sampler=None):
+                 job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
 
     env_factory: () -> VecEnv (see core.ppo.rollout), or an EnvShards recipe (needed for more
@@ -97,6 +113,8 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     on_iteration: optional callback(record) after each iteration (e.g. print in headless mode).
     stop_flag:   optional StopFlag-like object (is_set()) to stop from another thread.
     sampler:     SamplerConfig (core.sampling): local or Ray, number of workers; None = local, 1.
+    init_from:   optional job directory whose checkpoint's networks start a new job (ignored
+                 when resuming: the job's own checkpoint has them by then).
     """
     job_dir = pathlib.Path(job_dir)
     job_dir.mkdir(parents=True, exist_ok=True)
@@ -106,6 +124,10 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     saved = _load_compatible(job_dir, cfg_hash, fingerprint) if resume else None
     if not resume and has_checkpoint(job_dir):
         raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
+    warm = _load_warm_start(init_from) if init_from and saved is None else None
+    warm_origin = (saved[0].get("init_from") if saved is not None else
+                   {"job_dir": os.path.abspath(init_from), "iteration": warm[0]["iteration"],
+                    "samples": warm[0]["samples"]} if warm is not None else None)
     sampling = None  # the Sampler: the environments of all its shards, wherever they run
     with StopFlag() as signal_flag:
         stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set
@@ -121,6 +143,9 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                 truncate_progress(job_dir, iteration)
                 sampling.reset(seed=None)  # new episodes, the envs' RNG streams continue
             else:
+                if warm is not None:
+                    _check_dims(init_from, warm[0], sampling)
+                    ppo.load_weights(warm[1])
                 iteration, samples, elapsed = 0, 0, 0.0
                 clear_progress(job_dir)
                 sampling.reset(seed=ppo_config.seed)
@@ -129,7 +154,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                 return {"iteration": iteration, "samples": samples, "elapsed_s": elapsed,
                         "config_hash": cfg_hash, "fingerprint": fingerprint,
                         "obs_dim": sampling.obs_dim, "act_dim": sampling.act_dim, "num_envs": sampling.num_envs,
-                        "saved_at": st.now_iso()}
+                        "init_from": warm_origin, "saved_at": st.now_iso()}
 
             if iteration == 0:
                 save_checkpoint(job_dir, ppo, sampling, meta_now())  # so a resume always has a start

@@ -120,6 +120,14 @@ class PPO(Acting):
             },
         }
 
+    def load_weights(self, d):
+        """Networks and observation normalizer of a state_dict, for a warm start: the
+        optimizers start afresh (with this config's learning rates) and the RNGs keep this
+        run's seed."""
+        self.policy.load_state_dict(d["policy"])
+        self.value_net.load_state_dict(d["value"])
+        self.normalizer.load_state_dict(d["normalizer"])
+
     def load_state_dict(self, d):
         self.policy.load_state_dict(d["policy"])
         self.value_net.load_state_dict(d["value"])

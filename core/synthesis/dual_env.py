@@ -37,8 +37,10 @@ class DualEnv(ImitationEnv):
         first[:, 2] += self.lift
         ref = reference_from_qpos(humanoid, first, clips.fps)
         data_low = min(float(clips.qpos[i][:, 2].min()) for i in self.train) + self.lift
+        data_high = max(float(clips.qpos[i][:, 2].max()) for i in self.train) + self.lift
         super().__init__(humanoid, ref, config, reward, seed)
         self.fall_z = data_low - self.config.fall_margin_m
+        self.flight_z = data_high + self.config.fall_margin_m
         n = self.num_envs
         self.history = np.zeros((n, self.past, self.model.nq))
         self.seg = {}
@@ -111,6 +113,13 @@ class DualEnv(ImitationEnv):
 
     def _fall_height(self):
         return self.fall_z
+
+    def _flight_height(self):
+        """Leaving the data's band of root heights upwards ends an episode like a fall: a
+        forecast starts from the simulated past, so a humanoid that the residual forces lift
+        off is forecast to stay up there, and without this end it learns to fly (seen: 18 m
+        up, spinning at 40 rad/s, until the simulation blew up)."""
+        return self.flight_z
 
     def _end_of_step(self, done):
         due = np.flatnonzero((self.k >= self.future) & ~done)

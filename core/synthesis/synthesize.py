@@ -6,7 +6,10 @@
 writes nothing itself; `save_result` writes the evaluate layout (qpos, body_pos, body_quat,
 residual_force, residual_point, foot_contact, ref_body_pos, body_names, fps), so the same
 bake code applies. A fall is counted and the character restarts from a fresh stretch of
-the data, so the result always has the length asked for.
+the data, so the result always has the length asked for. `falls` counts every restart; of
+them, `flights` left the data's root heights upwards (residual forces lifting the body off,
+core.synthesis.dual_env) and `blowups` were simulations MuJoCo found unstable;
+`restart_frames` says where each restart happened.
 
 Actions are drawn from the control policy's Gaussian (its fixed std, seeded by `seed`), as
 in training, not its mean: the trained policy falls about 3 times less that way (600 s of the
@@ -68,7 +71,7 @@ def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
     steps = int(round(seconds * env.config.policy_fps))
     std = np.exp(np.asarray(policy.meta["log_std"], dtype=np.float64))
     noise = np.random.default_rng(int(seed) + ACTION_SEED_OFFSET)
-    falls, t0 = 0, time.perf_counter()
+    ends, t0 = [], time.perf_counter()  # (frame, how) of each episode end
     for k in range(steps):
         action = policy_action(policy, obs)
         if not mean_action:
@@ -78,14 +81,16 @@ def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
         rec.record(info["residual_vectors"][0], info["residual_points"][0])
         ref_pos.append(env._ref_now()["qpos"][0, :3].copy())
         if done[0]:
-            falls += 1
+            ends.append((k + 1, "blowup" if info["unstable"][0] else "flight" if info["flew"][0] else "fall"))
             env._new_episode(0)
             obs = env._observe(env._gather())[0]
         if progress and k % 300 == 0:
             progress(k, steps)
     wall = time.perf_counter() - t0
     out = rec.arrays()
-    out.update(falls=falls, wall_s=wall, realtime_factor=seconds / wall if wall > 0 else float("inf"),
+    kinds = [how for _, how in ends]
+    out.update(falls=len(ends), flights=kinds.count("flight"), blowups=kinds.count("blowup"),
+               restart_frames=np.array([f for f, _ in ends], dtype=np.int64), wall_s=wall, realtime_factor=seconds / wall if wall > 0 else float("inf"),
                body_names=[p.name for p in env.humanoid.plan], fps=env.config.policy_fps,
                residual_mode=env.config.residual_mode, root_ref=np.array(ref_pos))
     return out
@@ -95,7 +100,8 @@ def save_result(run, path):
     """Write a synthesis run as .npz in evaluate's layout (atomically)."""
     from ..jobs.files import atomic_write
 
-    arrays = {k: v for k, v in run.items() if k not in ("penetration", "falls", "wall_s", "realtime_factor")}
+    arrays = {k: v for k, v in run.items()
+              if k not in ("penetration", "falls", "flights", "blowups", "wall_s", "realtime_factor")}
     arrays["body_names"] = np.array(run["body_names"])
     arrays["fps"] = np.array(run["fps"])
     arrays["residual_mode"] = np.array(run["residual_mode"])
