@@ -90,6 +90,18 @@ def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
     assert not np.allclose(outs[0], outs[1])
 
 
+def test_train_dual_warm_starts_with_longer_episodes(dual_job, tmp_path):
+    from core.jobs import load_checkpoint
+
+    proc = core("train-dual", "--job-dir", tmp_path / "longer", "--init-from", dual_job,
+                "--kinematic", json.loads((dual_job / "config.json").read_text())["kinematic"],
+                "--segments", 8, "--iterations", 1, "--envs", 4, "--threads", 1, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    meta = load_checkpoint(tmp_path / "longer")[0]
+    assert meta["iteration"] == 1 and meta["init_from"]["job_dir"] == str(dual_job)
+    assert json.loads((tmp_path / "longer" / "config.json").read_text())["segments"] == 8
+
+
 def test_synthesize_refuses_a_directory_without_policy(tmp_path):
     proc = core("synthesize", tmp_path, "--seconds", 1, "--out", tmp_path / "x.npz")
     assert proc.returncode != 0 and "policy.pt" in proc.stderr and not (tmp_path / "x.npz").exists()
