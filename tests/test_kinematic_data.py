@@ -5,7 +5,7 @@ import pytest
 from conftest import mocap
 from core.kinematic.dataset import (DataConfig, DatasetError, Normalizer, Windows, load_clips, motion_kind,
                                     split_clips)
-from kinematic_fixtures import clip_paths
+from kinematic_fixtures import BANDAI, clip_paths
 
 
 @pytest.fixture(scope="module")
@@ -69,3 +69,25 @@ def test_clip_glitches_are_repaired_before_training_unless_turned_off():
     flips = lambda q: int((np.abs(np.diff(q[:, 7:], axis=0)).max(axis=1) > 2.0).sum())
     assert flips(raw.qpos[0]) >= 6 and flips(fixed.qpos[0]) == 0
     assert DataConfig().repair is True
+
+
+def test_clips_align_to_the_humanoid_s_whole_turns_and_ranges():
+    """Bandai's UpperLeg_R_Zrotation sits near +-pi: each clip's own conversion puts it at -3.1
+    in run_001 and +3.1 in walk-turn-left_022 (2 pi outside the first clip's joint range).
+    Aligned, both clips use the range's turn and every frame lies within the ranges."""
+    paths = [str(mocap(BANDAI + n)) for n in ("dataset-2_run_normal_001.bvh", "dataset-2_walk-turn-left_normal_022.bvh")]
+    raw, aligned = load_clips(paths, align=False), load_clips(paths)
+    model = aligned.humanoid.model
+    hip = model.jnt_qposadr[model.joint("UpperLeg_R_Zrotation").id]
+    raw_means = [q[:, hip].mean() for q in raw.qpos]
+    assert abs(raw_means[0] - raw_means[1]) > 5.0  # the same pose, a whole turn apart
+    means = [q[:, hip].mean() for q in aligned.qpos]
+    assert abs(means[0] - means[1]) < 0.5 and means[0] == pytest.approx(raw_means[0])
+    for q, r in zip(aligned.qpos, raw.qpos):
+        turns = (q[:, 7:] - r[:, 7:]) / (2 * np.pi)
+        np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)  # whole turns only: the same poses
+        lo, hi = model.jnt_range[1:, 0], model.jnt_range[1:, 1]
+        assert (q[:, 7:] >= lo).all() and (q[:, 7:] <= hi).all()
+    outside = lambda d: sum(int(((q[:, 7:] < d.humanoid.model.jnt_range[1:, 0]) |
+                                 (q[:, 7:] > d.humanoid.model.jnt_range[1:, 1])).any()) for q in d.qpos)
+    assert outside(raw) == 1 and DataConfig().align_hinges is True

@@ -23,7 +23,7 @@ def run(args):
     import torch
 
     from ..cli import CommandError
-    from ..kinematic.dataset import expand_clips, load_clips
+    from ..kinematic.dataset import dataset_humanoid, expand_clips, load_clips
     from ..kinematic.evaluate import compare, format_table
     from ..kinematic.models import load_forecaster
 
@@ -62,8 +62,10 @@ def run(args):
         raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
     trained_on = models[0][1].meta["job"]["data"]
     # held-out clips prepared as the models' training clips were (older models: unrepaired)
+    align = trained_on.get("align_hinges", False)
     data = load_clips(paths, args.asf, trained_on["fps"], signature=first["signature"],
-                      repair=trained_on.get("repair", False))
+                      repair=trained_on.get("repair", False), align=align,
+                      humanoid=dataset_humanoid(trained_on, first["signature"]) if align else None)
     rows, info = compare(models, data, args.samples, args.stride, args.seed, dropped, physics)
     if args.json:
         print(json.dumps({"rows": rows, "info": info}, sort_keys=True))

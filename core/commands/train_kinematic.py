@@ -73,7 +73,8 @@ def run(args):
     budget = from_dict(Budget, budget_raw)
     job = from_dict(KinematicJobConfig, raw)
     # every clip checked before the job dir is touched
-    data = load_clips(job.data.clips, job.data.asf, job.data.fps, repair=job.data.repair)
+    data = load_clips(job.data.clips, job.data.asf, job.data.fps, repair=job.data.repair,
+                      align=job.data.align_hinges)
     os.makedirs(args.job_dir, exist_ok=True)
     write_json(os.path.join(args.job_dir, "config.json"), dict(to_dict(job), budget=to_dict(budget)))
     write_json(os.path.join(args.job_dir, "repairs.json"),

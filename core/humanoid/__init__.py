@@ -101,12 +101,18 @@ def fit_limits_to_clip(hum, clip, margin):
     """
     from ..reference import clip_qpos
 
-    qpos = clip_qpos(clip, hum)
+    fit_limits_to_qpos(hum, [clip_qpos(clip, hum)], margin)
+
+
+def fit_limits_to_qpos(hum, qpos_list, margin):
+    """Widen each hinge's range (and ctrlrange) to hold the angles of every (F, nq) qpos in
+    `qpos_list` with `margin` radians to spare; recompiles hum.model if anything changed."""
     changed = False
     for body, adr in zip(hum.plan, hum.hinge_qpos):
         for name, a in zip(body.hinge_names, adr):
             joint = hum.spec.joint(name)
-            lo, hi = float(qpos[:, a].min()) - margin, float(qpos[:, a].max()) + margin
+            lo = min(float(q[:, a].min()) for q in qpos_list) - margin
+            hi = max(float(q[:, a].max()) for q in qpos_list) + margin
             rng = np.array(joint.range, dtype=float)
             new = np.array([min(rng[0], lo), max(rng[1], hi)])
             if not np.allclose(new, rng):

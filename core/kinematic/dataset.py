@@ -16,9 +16,11 @@ import glob
 import os
 import re
 
+import mujoco
 import numpy as np
 
 from ..config_util import ConfigError
+from ..humanoid.config import HumanoidConfig
 from .poses import PoseLayout, features
 
 OFFSET_TOL_M = 1e-3
@@ -53,6 +55,10 @@ class DataConfig:
     repair: bool = True
     """Blend over mocap glitches (joints turning faster than a body can; core.mocap.repair,
     default settings) before training, as the imitation jobs do."""
+    align_hinges: bool = True
+    """Put every clip's hinge angles on the whole turn of the humanoid's range and widen the
+    ranges to hold all clips (align_to_humanoid). Models trained before this (no such key)
+    load their clips without it, as they saw them."""
 
 
 def expand_clips(patterns):
@@ -108,11 +114,35 @@ class ClipData:
         return PoseLayout.for_nq(self.qpos[0].shape[1])
 
 
-def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=True):
+def align_to_humanoid(qpos_list, humanoid, margin_rad):
+    """Clips converted one by one to one humanoid, made consistent with it (in place).
+
+    Each clip's conversion centres a hinge's trajectory on [-pi, pi] by whole turns, so a
+    hinge that sits near +-pi (Bandai's UpperLeg_R_Zrotation) lands at +3.1 in one clip and
+    -3.1 in the next: the same pose, but 2 pi outside the joint range built from the first
+    clip, which the constraint solver then yanks back (the left-turn clips launched the
+    control policy off the ground within 5 steps), and a forecaster sees two angles for one
+    pose. Here every clip's hinge moves by the whole turns that bring its mean nearest the
+    middle of the humanoid's range; then the ranges widen to hold all clips (`margin_rad`
+    to spare), as core.humanoid.build does for its own clip. qpos_list: [(F_i, nq)]."""
+    from ..humanoid import fit_limits_to_qpos
+
+    model = humanoid.model
+    hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    adr = model.jnt_qposadr[hinges]
+    middle = model.jnt_range[hinges].mean(axis=1)
+    for q in qpos_list:
+        turns = np.round((middle - q[:, adr].mean(axis=0)) / (2 * np.pi))
+        q[:, adr] += 2 * np.pi * turns
+    fit_limits_to_qpos(humanoid, qpos_list, margin_rad)
+
+
+def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=True, align=True):
     """Read and convert clips; build the humanoid from the first unless one is given.
 
     `signature` (from a trained model) is the skeleton every clip must match; `repair`:
-    blend over each clip's glitches first (core.mocap.repair), listed in ClipData.repairs.
+    blend over each clip's glitches first (core.mocap.repair), listed in ClipData.repairs;
+    `align`: align_to_humanoid (which may widen the humanoid's joint ranges).
     """
     from ..humanoid import build
     from ..mocap import load
@@ -121,7 +151,7 @@ def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=
 
     if not paths:
         raise DatasetError("no clips given")
-    out_q, out_f, names, repairs = [], [], [], {}
+    out_q, names, repairs = [], [], {}
     for path in paths:
         clip = load(path, asf=asf) if str(path).lower().endswith(".amc") else load(path)
         if repair:
@@ -137,13 +167,23 @@ def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=
         clip = clip.resample(fps) if abs(clip.fps - fps) > 1e-9 else clip
         if clip.frames < 2:
             raise DatasetError(f"{path}: {clip.frames} frame(s) is too short")
-        q = clip_qpos(clip, humanoid)
-        out_q.append(q)
-        out_f.append(features(q, fps).astype(np.float32))
+        out_q.append(clip_qpos(clip, humanoid))
         names.append(os.path.basename(path))
     if len(set(names)) != len(names):
         raise DatasetError("two clips have the same file name; the split is by file name")
+    if align:
+        align_to_humanoid(out_q, humanoid, np.deg2rad(HumanoidConfig().limit_margin_deg))
+    out_f = [features(q, fps).astype(np.float32) for q in out_q]
     return ClipData(list(paths), names, out_q, out_f, humanoid, signature, float(fps), repairs)
+
+
+def dataset_humanoid(data, signature=None):
+    """The humanoid a trained model's clips were converted to, before its ranges widened:
+    built from the first of its clips (`data`: the job's data section as a dict), so that
+    other clips align to the same whole turns (align_to_humanoid)."""
+    first = expand_clips(data["clips"])[0]
+    return load_clips([first], data.get("asf"), data.get("fps", 30.0), signature=signature,
+                      repair=data.get("repair", False), align=False).humanoid
 
 
 def motion_kind(name):

@@ -88,7 +88,7 @@ def train_kinematic(job, budget, job_dir, resume=False, on_iteration=None, stop_
         try:
             torch.set_num_threads(job.num_threads)
             d = job.data
-            data = data or load_clips(d.clips, d.asf, d.fps, repair=d.repair)
+            data = data or load_clips(d.clips, d.asf, d.fps, repair=d.repair, align=d.align_hinges)
             train_idx, test_idx = split_clips(data.names, d)
             norm = Normalizer.fit(data.feats[i] for i in train_idx)
             train_w = Windows.from_clips(data, train_idx, d.past, d.future, d.stride)

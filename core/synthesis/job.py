@@ -95,7 +95,8 @@ def build_dual(job):
     fc = load_forecaster(job.kinematic)
     d = fc.meta["job"]["data"]
     clips = load_clips(expand_clips(d["clips"]), d.get("asf"), d.get("fps", 30.0), signature=fc.meta.get("signature"),
-                       repair=d.get("repair", False))  # the clips as the model saw them (older models: unrepaired)
+                       repair=d.get("repair", False), align=d.get("align_hinges", False))
+    # ^ the clips as the model saw them (older models: unrepaired, unaligned)
     train_names = set(fc.meta.get("train_clips") or clips.names)
     train = [i for i, n in enumerate(clips.names) if n in train_names]
     test = [i for i in range(len(clips.names)) if i not in train]
