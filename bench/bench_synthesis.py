@@ -32,7 +32,8 @@ def main():
         total = time.perf_counter() - t0
         runs.append(run)
         travel = float(np.linalg.norm(np.diff(run["qpos"][:, :2], axis=0), axis=1).sum())
-        print(f"seed {seed}: {run['qpos'].shape[0]} frames, falls {run['falls']}, "
+        print(f"seed {seed}: {run['qpos'].shape[0]} frames, falls {run['falls']} "
+              f"(of them {run['flights']} flights off the ground, {run['blowups']} blow-ups), "
               f"{run['realtime_factor']:.1f}x real time on one core (stepping {run['wall_s']:.1f} s, "
               f"with setup {total:.1f} s), travelled {travel:.1f} m, "
               f"mean residual force {np.linalg.norm(run['residual_force'], axis=2).sum(axis=1).mean():.0f} N")
