@@ -123,6 +123,7 @@ def test_cli_job_on_processes_stops_on_sigterm_and_leaves_no_process_after_sigki
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 0
     assert read_status(tmp_path / "term")["state"] == "cancelled"
+    assert "Traceback" not in proc.stdout.read().decode(), "a cancel is quiet, workers included"
     assert _wait_gone(workers) == []
 
     proc, workers = _start_cli_job(tmp_path / "kill")

@@ -47,9 +47,14 @@ def _serve(conn, env_factory, shard, workers, ppo_config, num_threads):
             worker.close()
             return
         try:
-            conn.send(("ok", getattr(worker, name)(*args)))
+            reply = ("ok", getattr(worker, name)(*args))
         except Exception as e:  # noqa: BLE001
-            conn.send(("error", _portable(e)))
+            reply = ("error", _portable(e))
+        try:
+            conn.send(reply)
+        except (BrokenPipeError, ConnectionError, EOFError):
+            # A cancelled learner stops waiting and closes its end mid-call: nobody to answer.
+            return
 
 
 def _portable(error):
