@@ -6,7 +6,9 @@ import pytest
 
 from core.envs import rewards as R
 from core.envs.config import EnvConfig, RewardConfig, reward_config
+from core.envs.frames import heading_difference
 from core.envs.imitation import ImitationEnv
+from core.rotations import quat_mul
 from core.humanoid import build
 from core.mocap import load
 from core.reference import make_reference
@@ -48,6 +50,12 @@ def test_other_terms_by_hand():
     assert R.velocity_term(np.array([[1.0, 2.0]]), np.zeros((1, 2)), 0.005)[0] == pytest.approx(np.exp(-0.025))
     assert R.residual_term(np.array([[0.5, 0.5]]), 1.0)[0] == pytest.approx(np.exp(-0.5))
     assert R.root_xy_term(np.array([[0.3, -0.4]]), np.zeros((1, 2)), 10.0)[0] == pytest.approx(np.exp(-2.5))
+    assert R.heading_term(np.array([0.5]), 2.0)[0] == pytest.approx(np.exp(-0.5))
+    # The heading difference wraps: +170 deg to -170 deg is a 20 deg turn, not 340.
+    yaw_q = lambda a: np.array([np.cos(a / 2), 0.0, 0.0, np.sin(a / 2)])
+    assert heading_difference(yaw_q(np.deg2rad(170)), yaw_q(np.deg2rad(-170))) == pytest.approx(np.deg2rad(20))
+    tilted = quat_mul(yaw_q(0.3), np.array([np.cos(0.2), np.sin(0.2), 0.0, 0.0]))  # yaw 0.3 with a roll
+    assert heading_difference(yaw_q(-0.2), tilted) == pytest.approx(0.5)
     # Weighted mean, zero weights drop out.
     terms = {"a": np.array([1.0]), "b": np.array([0.0]), "c": np.array([0.5])}
     assert R.combine(terms, {"a": 0.5, "b": 0.5, "c": 0.0})[0] == pytest.approx(0.5)
@@ -56,6 +64,9 @@ def test_other_terms_by_hand():
 def test_presets_and_unknown_keys():
     assert reward_config("ballet-paper") == RewardConfig()  # the paper's weights are the dataclass defaults
     assert reward_config("ballet").w_root_xy == 0.1
+    dual = reward_config("dual")
+    assert (dual.w_root_xy, dual.w_heading, dual.w_residual, dual.k_residual) == (0.1, 0.1, 0.1, 0.02)
+    assert RewardConfig().w_heading == 0.0  # not in the paper's reward
     acro = reward_config("acrobatics")
     assert (acro.w_pose, acro.w_vel, acro.w_ee, acro.w_com, acro.k_ee) == (0.3, 0.1, 0.45, 0.1, 5.0)
     with pytest.raises(ConfigError):
@@ -108,6 +119,7 @@ def test_observed_target_sees_where_the_reference_is(problem):
     # The root_xy reward term sees the metre: exp(-k |dxy|^2) with the reference of frame t.
     _, _, terms = env._reward(env._gather(), np.zeros((1, env.residual.dim)))
     assert terms["root_xy"][0] == pytest.approx(np.exp(-10.0 * np.sum((env.ref.qpos[frame, :2] - q[:2]) ** 2)))
+    assert terms["heading"][0] == pytest.approx(np.exp(-2.0 * (yaw(env.ref.qpos[frame, 3:7]) - a) ** 2))
 
 
 def _root_after(env, residual):

@@ -24,6 +24,9 @@ class RewardConfig:
     """Weight of the centre-of-mass term."""
     w_root_xy: float = 0.0
     """Weight of the root's horizontal position term (not in the paper; 0 = drift is not punished)."""
+    w_heading: float = 0.0
+    """Weight of the heading term (not in the paper; the root term's orientation part saturates
+    beyond ~0.3 rad, so a humanoid may turn away from its reference almost for free)."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0
@@ -40,6 +43,8 @@ class RewardConfig:
     """exp(-k * squared centre-of-mass error, m^2)."""
     k_root_xy: float = 10.0
     """exp(-k * squared horizontal root position error, m^2): 0.9 at 0.1 m, 0.4 at 0.3 m."""
+    k_heading: float = 2.0
+    """exp(-k * squared heading (yaw) error, rad^2): 0.6 at 0.5 rad, 0.14 at 1 rad."""
     k_residual: float = 1.0
     """exp(-k * squared residual action (force in units of the scale, contact point in m))."""
 
@@ -50,6 +55,12 @@ REWARD_PRESETS = {
     # sideways (world MPJPE 1026 mm; 484 mm with this term and env.observe_target).
     "ballet": dict(w_root_xy=0.1),
     "ballet-paper": {},
+    # Dual-policy control (ours, measured on Bandai locomotion): the paper's weights plus the
+    # forecast's path on the floor and its heading (without them the humanoid lagged 0.6 m
+    # behind the forecasts at half their speed and turned left ~1 rad/s whatever they did),
+    # and a residual regularizer that does not saturate (exp(-1 |f / 100 N|^2) is ~0 at body
+    # weight, so it told the policy nothing: k 0.02 gives 0.44 there).
+    "dual": dict(w_root_xy=0.1, w_heading=0.1, w_residual=0.1, k_residual=0.02),
     "acrobatics": dict(w_pose=0.3, w_vel=0.1, w_ee=0.45, w_root=0.0, w_root_vel=0.0, w_com=0.1, w_residual=0.05,
                        k_vel=0.005, k_ee=5.0, k_com=100.0),
 }

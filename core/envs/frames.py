@@ -2,7 +2,7 @@
 character faces. Quaternions (w, x, y, z), batched over leading dimensions."""
 import numpy as np
 
-from ..rotations import cross3, quat_conj
+from ..rotations import cross3, quat_conj, quat_mul
 
 
 def heading_quat(q):
@@ -13,6 +13,13 @@ def heading_quat(q):
     out = np.zeros(q.shape)
     out[..., 0], out[..., 3] = np.cos(yaw / 2), np.sin(yaw / 2)
     return out
+
+
+def heading_difference(q_from, q_to):
+    """Yaw (rad, in [-pi, pi]) that turns the heading of q_from (..., 4) onto that of q_to."""
+    # Both headings are rotations about z, so their difference is (cos(a/2), 0, 0, sin(a/2)).
+    rel = quat_mul(quat_conj(heading_quat(q_from)), heading_quat(q_to))
+    return np.mod(2.0 * np.arctan2(rel[..., 3], rel[..., 0]) + np.pi, 2 * np.pi) - np.pi
 
 
 def rotate(q, v):

@@ -20,7 +20,7 @@ from ..reference import lowest_geom_z
 from ..rotations import quat_conj, quat_mul
 from . import rewards as R
 from .config import EnvConfig, RewardConfig
-from .frames import heading_quat, inverse_rotate
+from .frames import heading_difference, heading_quat, inverse_rotate
 from .residual import ResidualForces
 
 DEFAULT_EXPLICIT_ROLES = ("pelvis", "foot")
@@ -291,9 +291,7 @@ class ImitationEnv:
         if not self.config.observe_target:
             return np.zeros((qpos.shape[0], 0))
         target = self._ref_next_qpos()
-        # Both headings are rotations about z, so their difference is (cos(a/2), 0, 0, sin(a/2)).
-        rel = quat_mul(quat_conj(head), heading_quat(target[:, 3:7]))
-        yaw = 2.0 * np.arctan2(rel[:, 3], rel[:, 0])
+        yaw = heading_difference(qpos[:, 3:7], target[:, 3:7])
         return np.concatenate([tracking_obs(qpos, target, head), np.sin(yaw)[:, None], np.cos(yaw)[:, None]], axis=1)
 
     def _reward(self, s, res_a):
@@ -313,9 +311,10 @@ class ImitationEnv:
                                              ref["ang_vel"], rc.k_root_vel),
             "com": R.com_term(s["com"], ref["com"], rc.k_com),
             "root_xy": R.root_xy_term(qpos[:, :2], ref["qpos"][:, :2], rc.k_root_xy),
+            "heading": R.heading_term(heading_difference(root_q, ref["qpos"][:, 3:7]), rc.k_heading),
         }
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
-                   "com": rc.w_com, "root_xy": rc.w_root_xy}
+                   "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading}
         imitation = R.combine(terms, weights)
         if self.config.residual_mode != "off":
             terms["residual"] = R.residual_term(self.residual.regularized(res_a), rc.k_residual)

@@ -57,6 +57,11 @@ def root_xy_term(sim_xy, ref_xy, k):
     return np.exp(-k * np.sum((sim_xy - ref_xy) ** 2, axis=1))
 
 
+def heading_term(yaw_error, k):
+    """exp(-k yaw_error^2): the heading difference to the reference (N,), rad -> (N,)."""
+    return np.exp(-k * yaw_error ** 2)
+
+
 def residual_term(residual_action, k):
     """exp(-k |a_res|^2): the residual part of the action (N, R) -> (N,), the regularizer of Eq. 3/5."""
     return np.exp(-k * np.sum(residual_action ** 2, axis=1))

@@ -22,9 +22,9 @@ from ..ppo.config import ppo_config
 from ..sampling import EnvShards, SamplerConfig
 from ..sampling.config import sampler_from_config
 
-DUAL_REWARD_PRESET = "ballet-paper"
-"""The paper's weights: a forecast has no place on the floor to keep to (each segment starts
-from wherever the humanoid is), so the imitation jobs' root-position term does not apply."""
+DUAL_REWARD_PRESET = "dual"
+"""The paper's weights plus the forecast's path and heading and a regularizer that does not
+saturate (core.envs.config.REWARD_PRESETS); "ballet-paper" is the paper's reward exactly."""
 TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed",
             "sampler"}
 
