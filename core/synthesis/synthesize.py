@@ -12,11 +12,10 @@ core.synthesis.dual_env) and `blowups` were simulations MuJoCo found unstable;
 `restart_frames` says where each restart happened.
 
 Actions are drawn from the control policy's Gaussian (its fixed std, seeded by `seed`), as
-in training, not its mean: the trained policy falls about 3 times less that way (600 s of the
-160-minute Bandai policy: 7-18 falls in four runs of seed 1 and 14 for seed 2, against 35 and 38
-with the mean action (runs of one seed part after ~90 s: bit-level float differences between
-processes grow in the chaotic dynamics; within a process a seed repeats exactly); the noise
-is 0.1 of an action unit, 0.05 rad of PD target). `mean_action=True` plays the mean.
+in training, not its mean (a Bandai policy: 0 falls in 120 s sampled against 3 with the mean
+action). `mean_action=True` plays the mean. Within a process a seed repeats exactly; runs of
+one seed in separate processes can part by ~1e-15 just after a restart (not found why), which
+the chaotic dynamics may then grow.
 """
 import dataclasses
 import os
