@@ -20,9 +20,9 @@ Stopping:
 
 Resuming with a changed PPO config or job_config is refused (ConfigError naming the
 changed keys); the budget may change (e.g. to train longer). To go on with other settings
-(longer episodes, a lower learning rate), start a new job with `init_from`: a warm start from
-another job's last checkpoint (networks and normalizer; fresh optimizer, numbering from 1). A resume with no checkpoint
-yet (killed while starting) starts from scratch. Env episodes restart on resume (the
+(longer episodes, a lower learning rate), start a new job with `init_from`: a warm start
+from another job's last checkpoint (networks and normalizer; fresh optimizer, numbering
+from 1). A resume with no checkpoint yet (killed while starting) starts from scratch. Env episodes restart on resume (the
 simulator state mid-episode is not checkpointed); each sampling worker's random streams
 (episodes, action noise) continue via the sampler's state_dict (core.sampling).
 """
@@ -124,10 +124,13 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     saved = _load_compatible(job_dir, cfg_hash, fingerprint) if resume else None
     if not resume and has_checkpoint(job_dir):
         raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
-    warm = _load_warm_start(init_from) if init_from and saved is None else None
-    warm_origin = (saved[0].get("init_from") if saved is not None else
-                   {"job_dir": os.path.abspath(init_from), "iteration": warm[0]["iteration"],
-                    "samples": warm[0]["samples"]} if warm is not None else None)
+    warm, warm_origin = None, None  # the warm start's (meta, ppo state), and where it came from
+    if saved is not None:
+        warm_origin = saved[0].get("init_from")
+    elif init_from:
+        warm = _load_warm_start(init_from)
+        warm_origin = {"job_dir": os.path.abspath(init_from), "iteration": warm[0]["iteration"],
+                       "samples": warm[0]["samples"]}
     sampling = None  # the Sampler: the environments of all its shards, wherever they run
     with StopFlag() as signal_flag:
         stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set

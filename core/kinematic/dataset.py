@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from ..config_util import ConfigError
+from ..humanoid import fit_limits_to_qpos
 from ..humanoid.config import HumanoidConfig
 from .poses import PoseLayout, features
 
@@ -125,8 +126,6 @@ def align_to_humanoid(qpos_list, humanoid, margin_rad):
     pose. Here every clip's hinge moves by the whole turns that bring its mean nearest the
     middle of the humanoid's range; then the ranges widen to hold all clips (`margin_rad`
     to spare), as core.humanoid.build does for its own clip. qpos_list: [(F_i, nq)]."""
-    from ..humanoid import fit_limits_to_qpos
-
     model = humanoid.model
     hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
     adr = model.jnt_qposadr[hinges]
