@@ -142,6 +142,25 @@ def test_implicit_upward_force_lifts_the_root(problem):
     assert pushed[2] > free[2] + 0.05
 
 
+def test_implicit_yaw_torque_turns_the_root_unless_dropped(problem):
+    def torque_and_roots(**config):
+        env = make(problem, residual_mode="implicit", **config)
+        env.reset(seed=0)
+        twist = np.zeros(6)
+        twist[3:6] = [0.2, 0.0, 0.5]  # a roll torque and a torque about the vertical
+        (pushed, free), _ = _root_after(env, twist)
+        state = env._gather(bodies_only=True)
+        w = env.residual.wrenches(np.tile(twist, (2, 1)), state["qpos"][:, 3:7], state["xpos"][:, :1],
+                                  state["xmat"][:, :1], state["xipos"][:, :1])
+        return w["torque"][0, 0], pushed, free
+
+    torque, pushed, free = torque_and_roots()
+    assert abs(torque[2]) > 0.4 * problem[0].mass_kg * 9.81
+    assert not np.allclose(pushed[3:7], free[3:7], atol=1e-3)
+    torque, _, _ = torque_and_roots(implicit_yaw_torque=False)
+    assert torque[2] == pytest.approx(0.0, abs=1e-9) and abs(torque[0]) + abs(torque[1]) > 0.1 * problem[0].mass_kg * 9.81
+
+
 def test_explicit_force_off_centre_makes_the_matching_torque(problem):
     env = make(problem, residual_mode="explicit", explicit_bodies=("root",))
     env.reset(seed=0)

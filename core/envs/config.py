@@ -95,6 +95,10 @@ class EnvConfig:
     residual_log_std: float | None = None
     """Fixed log std of the residual-force action dimensions (None: the PPO log_std, -2.3 in
     the paper, i.e. 10 N of exploration against ~640 N of body weight)."""
+    implicit_yaw_torque: bool = True
+    """Implicit mode: the root wrench includes a torque about the vertical axis (the paper's
+    6-D eta_r). False drops it: a Bandai dual policy used it to turn ~1.4 rad/s whatever its
+    forecasts did, and without it played back at -0.2 rad/s (not trained that way)."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"

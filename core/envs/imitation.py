@@ -56,7 +56,7 @@ class ImitationEnv:
         self.ee = np.array(humanoid.end_effectors)
         scale = cfg.residual_scale or humanoid.mass_kg * 9.81
         self.residual = ResidualForces(cfg.residual_mode, scale, self._explicit_bodies(), cfg.contact_range_m,
-                                       cfg.residual_unit_n)
+                                       cfg.residual_unit_n, yaw_torque=cfg.implicit_yaw_torque)
         self.act_dim = self.nh + self.residual.dim
         self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1 + self._target_dim()
         self.frames = reference.frames if not cfg.max_episode_frames else min(reference.frames, cfg.max_episode_frames + 1)

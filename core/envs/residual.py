@@ -18,8 +18,10 @@ ACTION_DIMS = {"off": lambda m: 0, "implicit": lambda m: 6, "explicit": lambda m
 class ResidualForces:
     """Turns the residual part of actions into MuJoCo applied forces, batched over N envs."""
 
-    def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0):
+    def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0, yaw_torque=True):
+        """yaw_torque: implicit mode applies the torque about the vertical axis (else drops it)."""
         self.mode, self.scale, self.unit = mode, float(scale), float(unit_n)
+        self.yaw_torque = bool(yaw_torque)
         self.body_ids = np.asarray(body_ids, dtype=int)
         self.contact_range = float(contact_range_m)
         self.dim = ACTION_DIMS[mode](len(self.body_ids))
@@ -37,7 +39,10 @@ class ResidualForces:
         if self.mode == "implicit":
             head = heading_quat(root_quat)
             force = rotate(head, self.scale * action[:, 0:3])
-            torque_world = rotate(head, self.scale * action[:, 3:6])
+            torque_heading = self.scale * action[:, 3:6]
+            if not self.yaw_torque:
+                torque_heading = torque_heading * np.array([1.0, 1.0, 0.0])  # the heading frame's z is the world's
+            torque_world = rotate(head, torque_heading)
             # A free joint's rotational DoFs take torque in the body's own frame.
             torque_local = inverse_rotate(root_quat, torque_world)
             return {"force": force[:, None], "point": xpos[:, :1], "torque": torque_world[:, None],
