@@ -12,6 +12,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
+from core.evaluate import residual_magnitudes  # noqa: E402
 from core.synthesis.synthesize import synthesize  # noqa: E402
 
 
@@ -36,7 +37,7 @@ def main():
               f"(of them {run['flights']} flights off the ground, {run['blowups']} blow-ups), "
               f"{run['realtime_factor']:.1f}x real time on one core (stepping {run['wall_s']:.1f} s, "
               f"with setup {total:.1f} s), travelled {travel:.1f} m, "
-              f"mean residual force {np.linalg.norm(run['residual_force'], axis=2).sum(axis=1).mean():.0f} N")
+              f"mean residual force {residual_magnitudes(run).mean():.0f} N")
     if len(runs) > 1:
         a, b = runs[0]["qpos"][:, 7:], runs[1]["qpos"][:, 7:]
         print(f"seed variation: mean |joint angle difference| between seeds {args.seeds[0]} and {args.seeds[1]}: "

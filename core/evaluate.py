@@ -80,12 +80,17 @@ def play(env, policy, start=0):
     return out
 
 
+def residual_magnitudes(run):
+    """(F,) residual force per frame of a record, N: the sum of its forces' magnitudes."""
+    return np.linalg.norm(run["residual_force"], axis=2).sum(axis=1)
+
+
 def metrics_of(run, reference, mass_kg, start=0):
     """The metrics of DESIGN.md from a play() record."""
     f = run["body_pos"].shape[0]
     ref = reference.body_pos[start:start + f]
     mpjpe = float(np.linalg.norm(run["body_pos"] - ref, axis=2).mean() * 1000)
-    mags = np.linalg.norm(run["residual_force"], axis=2).sum(axis=1)[1:] if run["residual_force"].size else np.zeros(1)
+    mags = residual_magnitudes(run)[1:] if run["residual_force"].size else np.zeros(1)
     skate = foot_skating(run, reference.fps)
     return {
         "mpjpe_mm": round(mpjpe, 2),

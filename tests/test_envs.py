@@ -6,7 +6,7 @@ import pytest
 
 from core.envs import rewards as R
 from core.envs.config import EnvConfig, RewardConfig, reward_config
-from core.envs.frames import heading_difference
+from core.envs.frames import heading_difference, heading_quat
 from core.envs.imitation import ImitationEnv
 from core.rotations import quat_mul
 from core.humanoid import build
@@ -55,7 +55,7 @@ def test_other_terms_by_hand():
     yaw_q = lambda a: np.array([np.cos(a / 2), 0.0, 0.0, np.sin(a / 2)])
     assert heading_difference(yaw_q(np.deg2rad(170)), yaw_q(np.deg2rad(-170))) == pytest.approx(np.deg2rad(20))
     tilted = quat_mul(yaw_q(0.3), np.array([np.cos(0.2), np.sin(0.2), 0.0, 0.0]))  # yaw 0.3 with a roll
-    assert heading_difference(yaw_q(-0.2), tilted) == pytest.approx(0.5)
+    assert heading_difference(yaw_q(-0.2), heading_quat(tilted)) == pytest.approx(0.5)
     # Weighted mean, zero weights drop out.
     terms = {"a": np.array([1.0]), "b": np.array([0.0]), "c": np.array([0.5])}
     assert R.combine(terms, {"a": 0.5, "b": 0.5, "c": 0.0})[0] == pytest.approx(0.5)

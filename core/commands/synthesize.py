@@ -2,8 +2,6 @@
 import json
 import os
 
-import numpy as np
-
 
 def add_parser(subparsers):
     p = subparsers.add_parser("synthesize", help="play kinematic + control policy for any length (new motion)",
@@ -20,6 +18,7 @@ def add_parser(subparsers):
 
 def run(args):
     from ..cli import CommandError
+    from ..evaluate import residual_magnitudes
     from ..synthesis.synthesize import save_result, synthesize
 
     if not os.path.exists(os.path.join(args.job_dir, "policy.pt")):
@@ -30,7 +29,7 @@ def run(args):
     save_result(run_, args.out)
     figures = {"seconds": args.seconds, "frames": int(run_["qpos"].shape[0]), "falls": int(run_["falls"]),
                "flights": int(run_["flights"]), "blowups": int(run_["blowups"]),
-               "residual_force_mean_n": round(float(np.linalg.norm(run_["residual_force"], axis=-1).sum(-1).mean()), 1),
+               "residual_force_mean_n": round(float(residual_magnitudes(run_).mean()), 1),
                "wall_s": round(run_["wall_s"], 2), "realtime_factor": round(run_["realtime_factor"], 1),
                "distance_m": round(float(abs(run_["qpos"][-1, :2] - run_["qpos"][0, :2]).sum()), 2), "out": args.out}
     print(json.dumps(figures) if args.json else "\n".join(f"{k:16s} {v}" for k, v in figures.items()))

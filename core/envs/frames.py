@@ -15,10 +15,11 @@ def heading_quat(q):
     return out
 
 
-def heading_difference(q_from, q_to):
-    """Yaw (rad, in [-pi, pi]) that turns the heading of q_from (..., 4) onto that of q_to."""
-    # Both headings are rotations about z, so their difference is (cos(a/2), 0, 0, sin(a/2)).
-    rel = quat_mul(quat_conj(heading_quat(q_from)), heading_quat(q_to))
+def heading_difference(head_from, head_to):
+    """Yaw (rad, in [-pi, pi]) from one heading to another: heading quaternions (..., 4), as
+    heading_quat gives (callers usually have the humanoid's already)."""
+    # Both are rotations about z, so their difference is (cos(a/2), 0, 0, sin(a/2)).
+    rel = quat_mul(quat_conj(head_from), head_to)
     return np.mod(2.0 * np.arctan2(rel[..., 3], rel[..., 0]) + np.pi, 2 * np.pi) - np.pi
 
 

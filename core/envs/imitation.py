@@ -291,7 +291,7 @@ class ImitationEnv:
         if not self.config.observe_target:
             return np.zeros((qpos.shape[0], 0))
         target = self._ref_next_qpos()
-        yaw = heading_difference(qpos[:, 3:7], target[:, 3:7])
+        yaw = heading_difference(head, heading_quat(target[:, 3:7]))
         return np.concatenate([tracking_obs(qpos, target, head), np.sin(yaw)[:, None], np.cos(yaw)[:, None]], axis=1)
 
     def _reward(self, s, res_a):
@@ -311,7 +311,7 @@ class ImitationEnv:
                                              ref["ang_vel"], rc.k_root_vel),
             "com": R.com_term(s["com"], ref["com"], rc.k_com),
             "root_xy": R.root_xy_term(qpos[:, :2], ref["qpos"][:, :2], rc.k_root_xy),
-            "heading": R.heading_term(heading_difference(root_q, ref["qpos"][:, 3:7]), rc.k_heading),
+            "heading": R.heading_term(heading_difference(head, heading_quat(ref["qpos"][:, 3:7])), rc.k_heading),
         }
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
                    "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading}

@@ -21,7 +21,8 @@ class ResidualForces:
     def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0, yaw_torque=True):
         """yaw_torque: implicit mode applies the torque about the vertical axis (else drops it)."""
         self.mode, self.scale, self.unit = mode, float(scale), float(unit_n)
-        self.yaw_torque = bool(yaw_torque)
+        # Multiplies heading-frame torques: (1, 1, 0) drops the one about the vertical.
+        self.torque_mask = np.array([1.0, 1.0, 1.0 if yaw_torque else 0.0])
         self.body_ids = np.asarray(body_ids, dtype=int)
         self.contact_range = float(contact_range_m)
         self.dim = ACTION_DIMS[mode](len(self.body_ids))
@@ -39,10 +40,7 @@ class ResidualForces:
         if self.mode == "implicit":
             head = heading_quat(root_quat)
             force = rotate(head, self.scale * action[:, 0:3])
-            torque_heading = self.scale * action[:, 3:6]
-            if not self.yaw_torque:
-                torque_heading = torque_heading * np.array([1.0, 1.0, 0.0])  # the heading frame's z is the world's
-            torque_world = rotate(head, torque_heading)
+            torque_world = rotate(head, self.scale * action[:, 3:6] * self.torque_mask)
             # A free joint's rotational DoFs take torque in the body's own frame.
             torque_local = inverse_rotate(root_quat, torque_world)
             return {"force": force[:, None], "point": xpos[:, :1], "torque": torque_world[:, None],
