@@ -120,7 +120,7 @@ def test_dual_policy_training_on_ray_matches_local(dual_job, tmp_path):
     from core.jobs.files import read_json
     from core.synthesis.job import build_dual, dual_env_shards, resolve_dual
 
-    job = resolve_dual(dict(read_json(dual_job / "config.json"), ppo={"samples_per_iter": 64}))
+    job = resolve_dual(dict(read_json(dual_job / "config.json"), ppo={"samples_per_iter": 64}), saved=True)
     problem = build_dual(job)
     for backend in ("local", "ray"):
         run_training(dual_env_shards(job, problem), job.ppo, Budget(iterations=1), tmp_path / backend,

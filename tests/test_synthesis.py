@@ -14,10 +14,9 @@ def dual_job(tmp_path_factory):
 
 
 def test_dual_env_tracks_forecasts_in_segments(dual_job):
-    from core.synthesis.job import build_dual, make_dual_env, resolve_dual
-    from core.jobs.files import read_json
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
 
-    job = resolve_dual(read_json(dual_job / "config.json"))
+    job = load_dual_job(dual_job)
     problem = build_dual(job)
     # A band of root heights 1 m wide either side, and one body weight upwards: the humanoid
     # neither falls nor leaves the band in one segment (it rises ~0.3 m in 2 s).
@@ -50,10 +49,9 @@ def test_dual_env_tracks_forecasts_in_segments(dual_job):
 
 
 def test_leaving_the_data_heights_upwards_ends_an_episode(dual_job):
-    from core.synthesis.job import build_dual, make_dual_env, resolve_dual
-    from core.jobs.files import read_json
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
 
-    job = resolve_dual(read_json(dual_job / "config.json"))
+    job = load_dual_job(dual_job)
     problem = build_dual(job)
     env = make_dual_env(job, problem, num_envs=2, segments=0, num_threads=1, init_noise=0.0, residual_mode="implicit")
     top = max(float(problem.clips.qpos[i][:, 2].max()) for i in problem.train) + problem.lift_m
@@ -100,6 +98,24 @@ def test_train_dual_warm_starts_with_longer_episodes(dual_job, tmp_path):
     meta = load_checkpoint(tmp_path / "longer")[0]
     assert meta["iteration"] == 1 and meta["init_from"]["job_dir"] == str(dual_job)
     assert json.loads((tmp_path / "longer" / "config.json").read_text())["segments"] == 8
+
+
+def test_new_dual_jobs_drop_the_yaw_torque_and_saved_ones_keep_what_they_had(dual_job, tmp_path):
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env, resolve_dual
+
+    saved = json.loads((dual_job / "config.json").read_text())
+    assert saved["env"]["implicit_yaw_torque"] is False, "the tiny job was trained without it, and says so"
+    job = load_dual_job(dual_job)
+    env = make_dual_env(job, build_dual(job), num_envs=1, segments=1, num_threads=1)
+    assert list(env.residual.torque_mask) == [1.0, 1.0, 0.0], "roll and pitch stay, the vertical goes"
+    assert resolve_dual({"kinematic": saved["kinematic"], "env": {"implicit_yaw_torque": True}}).env.implicit_yaw_torque
+    # A job folder written before the option existed was trained with the paper's 6-D root wrench.
+    del saved["env"]["implicit_yaw_torque"]
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "config.json").write_text(json.dumps(saved))
+    assert load_dual_job(old).env.implicit_yaw_torque
+    assert not resolve_dual(saved).env.implicit_yaw_torque
 
 
 def test_synthesize_refuses_a_directory_without_policy(tmp_path):

@@ -36,11 +36,12 @@ def run(args):
     from ..synthesis.job import build_dual, dual_env_shards, resolve_dual
 
     saved = os.path.join(args.job_dir, "config.json")
+    from_saved = False
     if args.config:
         with open(args.config) as f:
             raw = json.load(f)
     elif args.resume and os.path.exists(saved) and not args.kinematic:
-        raw = read_json(saved)
+        raw, from_saved = read_json(saved), True
     elif args.kinematic:
         raw = {"kinematic": args.kinematic}
     else:
@@ -62,7 +63,7 @@ def run(args):
     if args.seed is not None:
         raw["seed"] = args.seed
         raw["ppo"] = {**(raw.get("ppo") or {}), "seed": args.seed}
-    job = resolve_dual(raw)
+    job = resolve_dual(raw, saved=from_saved)
     problem = build_dual(job)
     os.makedirs(args.job_dir, exist_ok=True)
     write_json(saved, job.to_dict())

@@ -98,7 +98,8 @@ class EnvConfig:
     implicit_yaw_torque: bool = True
     """Implicit mode: the root wrench includes a torque about the vertical axis (the paper's
     6-D eta_r). False drops it: a Bandai dual policy used it to turn ~1.4 rad/s whatever its
-    forecasts did, and without it played back at -0.2 rad/s (not trained that way)."""
+    forecasts did, and without it played back at -0.2 rad/s (not trained that way). New dual
+    jobs default to False (core.synthesis.job.DUAL_IMPLICIT_YAW_TORQUE)."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"

@@ -2,7 +2,6 @@
 the humanoid starts at its last frame, the kinematic policy forecasts from that past and
 the control policy tracks the forecast in MuJoCo for 2 s; the *simulated* joint angles are
 the forecast. A humanoid that falls keeps its last pose for the rest of the window."""
-import os
 
 import numpy as np
 
@@ -21,10 +20,9 @@ def dual_label(job):
 def physics_forecaster(job_dir, batch=BATCH):
     """(forecast(past_feats, past_qpos, n_samples, seed) -> (S, W, f, H), job) of a train-dual job."""
     from ..jobs import load_policy
-    from ..jobs.files import read_json
-    from .job import build_dual, make_dual_env, resolve_dual
+    from .job import build_dual, make_dual_env, load_dual_job
 
-    job = resolve_dual(read_json(os.path.join(job_dir, "config.json")))
+    job = load_dual_job(job_dir)
     problem = build_dual(job)
     policy = load_policy(job_dir)
     env = make_dual_env(job, problem, num_envs=batch, segments=1, num_threads=job.env.num_threads, init_noise=0.0)

@@ -25,6 +25,11 @@ from ..sampling.config import sampler_from_config
 DUAL_REWARD_PRESET = "dual"
 """The paper's weights plus the forecast's path and heading and a regularizer that does not
 saturate (core.envs.config.REWARD_PRESETS); "ballet-paper" is the paper's reward exactly."""
+DUAL_IMPLICIT_YAW_TORQUE = False
+"""New dual jobs drop the root's residual torque about the vertical (env.implicit_yaw_torque):
+with it, a Bandai dual policy turned left ~1.4 rad/s whatever its forecasts did; trained on
+without it, 0.56 rad/s with no more falls (README). Saved jobs without the key had it (the
+paper's 6-D root wrench)."""
 TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed",
             "sampler"}
 
@@ -43,7 +48,9 @@ class DualJob(JobMethods):
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
 
 
-def resolve_dual(raw):
+def resolve_dual(raw, saved=False):
+    """A DualJob from a config dict; saved: it is a job folder's config.json, whose missing keys
+    mean what they meant when it was written."""
     if not isinstance(raw, dict):
         raise ConfigError("the dual-policy job config must be a JSON object")
     unknown = sorted(set(raw) - TOP_KEYS)
@@ -54,7 +61,9 @@ def resolve_dual(raw):
     seed = int(raw.get("seed", 0))
     ppo = dict(raw.get("ppo") or {})
     ppo.setdefault("seed", seed)
-    env = from_dict(EnvConfig, raw.get("env") or {}, "env")
+    env = dict(raw.get("env") or {})
+    env.setdefault("implicit_yaw_torque", True if saved else DUAL_IMPLICIT_YAW_TORQUE)
+    env = from_dict(EnvConfig, env, "env")
     return DualJob(kinematic=os.path.abspath(raw["kinematic"]), segments=int(raw.get("segments", 5)),
                    env=env,
                    reward_preset=raw.get("reward_preset", DUAL_REWARD_PRESET),
@@ -62,6 +71,13 @@ def resolve_dual(raw):
                    ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                    budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
                    sampler=sampler_from_config(raw.get("sampler"), env))
+
+
+def load_dual_job(job_dir):
+    """The DualJob of a train-dual job folder (its config.json)."""
+    from ..jobs.files import read_json
+
+    return resolve_dual(read_json(os.path.join(job_dir, "config.json")), saved=True)
 
 
 @dataclasses.dataclass

@@ -18,7 +18,6 @@ one seed in separate processes can part by ~1e-15 just after a restart (not foun
 the chaotic dynamics may then grow.
 """
 import dataclasses
-import os
 import time
 
 import numpy as np
@@ -40,10 +39,9 @@ class Synthesizer:
 def load_synthesizer(job_dir):
     """The Synthesizer of a train-dual job folder (config.json, policy.pt, its kinematic job)."""
     from ..jobs import load_policy
-    from ..jobs.files import read_json
-    from .job import build_dual, resolve_dual
+    from .job import build_dual, load_dual_job
 
-    job = resolve_dual(read_json(os.path.join(job_dir, "config.json")))
+    job = load_dual_job(job_dir)
     return Synthesizer(job, build_dual(job), load_policy(job_dir))
 
 
