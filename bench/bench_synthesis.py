@@ -13,6 +13,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from core.evaluate import residual_magnitudes  # noqa: E402
+from core.synthesis.gait import gait_figures  # noqa: E402
 from core.synthesis.synthesize import synthesize  # noqa: E402
 
 
@@ -38,6 +39,9 @@ def main():
               f"{run['realtime_factor']:.1f}x real time on one core (stepping {run['wall_s']:.1f} s, "
               f"with setup {total:.1f} s), travelled {travel:.1f} m, "
               f"mean residual force {residual_magnitudes(run).mean():.0f} N")
+        gait = gait_figures(run)
+        print(f"  gait: speed {gait['speed_m_s']:.2f} m/s, net turning {gait['net_turn_rad_s']:+.2f} rad/s "
+              f"(median |yaw rate| {gait['yaw_rate_rad_s']:.2f}), foot skating {gait['foot_skating_m_s']:.2f} m/s")
     if len(runs) > 1:
         a, b = runs[0]["qpos"][:, 7:], runs[1]["qpos"][:, 7:]
         print(f"seed variation: mean |joint angle difference| between seeds {args.seeds[0]} and {args.seeds[1]}: "

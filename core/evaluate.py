@@ -5,7 +5,6 @@ result.npz (per 30 Hz frame): qpos (F, nq), body_pos (F, B, 3), body_quat (F, B,
 ref_body_pos (F, B, 3), residual_force (F, M, 3) world N, residual_point (F, M, 3) world m,
 foot_contact (F, 2) bool, body_names, fps. metrics.json: the metric names of DESIGN.md.
 """
-import json
 import os
 
 import mujoco
@@ -105,12 +104,15 @@ def metrics_of(run, reference, mass_kg, start=0):
     }
 
 
-def foot_skating(run, fps):
-    """Mean horizontal speed (m/s) of a foot between two frames in which it touches the floor."""
+def foot_skating(run, fps, pairs=None):
+    """Mean horizontal speed (m/s) of a foot between two frames in which it touches the floor;
+    pairs: optional (F - 1,) bool, the frame pairs (k, k + 1) to count."""
     feet, pos = run["foot_contact"], run["body_pos"]
     speeds = []
     for k, b in enumerate(run["foot_index"]):
         both = feet[1:, k] & feet[:-1, k]
+        if pairs is not None:
+            both = both & pairs
         v = np.linalg.norm(np.diff(pos[:, b, :2], axis=0), axis=1) * fps
         speeds.extend(v[both].tolist())
     return float(np.mean(speeds)) if speeds else 0.0

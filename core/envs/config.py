@@ -100,6 +100,11 @@ class EnvConfig:
     6-D eta_r). False drops it: a Bandai dual policy used it to turn ~1.4 rad/s whatever its
     forecasts did, and without it played back at -0.2 rad/s (not trained that way). New dual
     jobs default to False (core.synthesis.job.DUAL_IMPLICIT_YAW_TORQUE)."""
+    heading_axis: str = "auto"
+    """The root-frame axis whose yaw is the heading (observations, rewards and the implicit
+    residual force are in the heading frame): 'auto' is the humanoid's (x, or y when x points
+    up the spine as in Bandai's BVH); 'x' always the root's x, which made a Bandai heading
+    jitter ~4 rad/s (what dual jobs saved without this key had)."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"
@@ -126,6 +131,8 @@ class EnvConfig:
     def __post_init__(self):
         if self.residual_mode not in RESIDUAL_MODES:
             raise ConfigError(f"env.residual_mode {self.residual_mode!r}: choose one of {', '.join(RESIDUAL_MODES)}")
+        if self.heading_axis not in ("auto", "x"):
+            raise ConfigError(f"env.heading_axis {self.heading_axis!r}: choose 'auto' or 'x'")
         if self.action_base not in ("reference", "fixed"):
             raise ConfigError(f"env.action_base {self.action_base!r}: choose 'reference' or 'fixed'")
         if self.num_envs < 1 or self.num_threads < 1:

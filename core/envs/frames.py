@@ -5,11 +5,17 @@ import numpy as np
 from ..rotations import cross3, quat_conj, quat_mul
 
 
-def heading_quat(q):
-    """Rotation about world z by the root's yaw: q (..., 4) -> (..., 4)."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    # The yaw of the root's rotated x axis.
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+def heading_quat(q, axis=None):
+    """Rotation about world z by the root's yaw: q (..., 4) -> (..., 4). The yaw is that of the
+    root-frame `axis` (3,) (a Humanoid's heading_axis: one that stays near the horizontal);
+    None is the root's x axis."""
+    if axis is None or axis[0] == 1.0:
+        w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+        # The yaw of the root's rotated x axis, in closed form.
+        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    else:
+        v = rotate(q, np.broadcast_to(np.asarray(axis, dtype=float), q.shape[:-1] + (3,)))
+        yaw = np.arctan2(v[..., 1], v[..., 0])
     out = np.zeros(q.shape)
     out[..., 0], out[..., 3] = np.cos(yaw / 2), np.sin(yaw / 2)
     return out

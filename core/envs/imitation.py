@@ -54,9 +54,12 @@ class ImitationEnv:
         self.body_ids = humanoid.body_ids
         self.parents = np.array([p.parent for p in humanoid.plan])
         self.ee = np.array(humanoid.end_effectors)
+        self.heading_axis = humanoid.heading_axis if cfg.heading_axis == "auto" else None
+        """Root-frame axis whose yaw is the heading (core.envs.frames.heading_quat; None: x)."""
         scale = cfg.residual_scale or humanoid.mass_kg * 9.81
         self.residual = ResidualForces(cfg.residual_mode, scale, self._explicit_bodies(), cfg.contact_range_m,
-                                       cfg.residual_unit_n, yaw_torque=cfg.implicit_yaw_torque)
+                                       cfg.residual_unit_n, yaw_torque=cfg.implicit_yaw_torque,
+                                       heading_axis=self.heading_axis)
         self.act_dim = self.nh + self.residual.dim
         self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1 + self._target_dim()
         self.frames = reference.frames if not cfg.max_episode_frames else min(reference.frames, cfg.max_episode_frames + 1)
@@ -87,7 +90,7 @@ class ImitationEnv:
         ref = self.ref
         self.ref_local = R.local_quats(ref.body_quat, self.parents)
         root_q = ref.qpos[:, 3:7]
-        head = heading_quat(root_q)
+        head = heading_quat(root_q, self.heading_axis)
         self.ref_ee_rel = inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3])
         self.ref_lin_vel = inverse_rotate(head, ref.qvel[:, 0:3])
         self.ref_ang_vel = ref.qvel[:, 3:6]
@@ -275,7 +278,7 @@ class ImitationEnv:
     def _observe(self, s):
         qpos, qvel = s["qpos"], s["qvel"]
         root_q = qpos[:, 3:7]
-        head = heading_quat(root_q)
+        head = heading_quat(root_q, self.heading_axis)
         dehead = quat_mul(quat_conj(head), root_q)
         lin = inverse_rotate(head, qvel[:, 0:3])
         return np.concatenate([qpos[:, 2:3], dehead, qpos[:, 7:], lin, qvel[:, 3:6], qvel[:, 6:], self._phase(),
@@ -291,7 +294,7 @@ class ImitationEnv:
         if not self.config.observe_target:
             return np.zeros((qpos.shape[0], 0))
         target = self._ref_next_qpos()
-        yaw = heading_difference(head, heading_quat(target[:, 3:7]))
+        yaw = heading_difference(head, heading_quat(target[:, 3:7], self.heading_axis))
         return np.concatenate([tracking_obs(qpos, target, head), np.sin(yaw)[:, None], np.cos(yaw)[:, None]], axis=1)
 
     def _reward(self, s, res_a):
@@ -299,7 +302,7 @@ class ImitationEnv:
         rc, ref = self.reward_config, self._ref_now()
         qpos, qvel = s["qpos"], s["qvel"]
         root_q = qpos[:, 3:7]
-        head = heading_quat(root_q)
+        head = heading_quat(root_q, self.heading_axis)
         sim_local = R.local_quats(s["xquat"], self.parents)
         sim_ee = inverse_rotate(head[:, None], s["xpos"][:, self.ee] - qpos[:, None, :3])
         terms = {
@@ -311,7 +314,7 @@ class ImitationEnv:
                                              ref["ang_vel"], rc.k_root_vel),
             "com": R.com_term(s["com"], ref["com"], rc.k_com),
             "root_xy": R.root_xy_term(qpos[:, :2], ref["qpos"][:, :2], rc.k_root_xy),
-            "heading": R.heading_term(heading_difference(head, heading_quat(ref["qpos"][:, 3:7])), rc.k_heading),
+            "heading": R.heading_term(heading_difference(head, heading_quat(ref["qpos"][:, 3:7], self.heading_axis)), rc.k_heading),
         }
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
                    "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading}

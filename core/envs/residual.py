@@ -18,9 +18,11 @@ ACTION_DIMS = {"off": lambda m: 0, "implicit": lambda m: 6, "explicit": lambda m
 class ResidualForces:
     """Turns the residual part of actions into MuJoCo applied forces, batched over N envs."""
 
-    def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0, yaw_torque=True):
-        """yaw_torque: implicit mode applies the torque about the vertical axis (else drops it)."""
+    def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0, yaw_torque=True, heading_axis=None):
+        """yaw_torque: implicit mode applies the torque about the vertical axis (else drops it);
+        heading_axis: the root-frame axis of the heading frame the implicit wrench is in."""
         self.mode, self.scale, self.unit = mode, float(scale), float(unit_n)
+        self.heading_axis = heading_axis
         # Multiplies heading-frame torques: (1, 1, 0) drops the one about the vertical.
         self.torque_mask = np.array([1.0, 1.0, 1.0 if yaw_torque else 0.0])
         self.body_ids = np.asarray(body_ids, dtype=int)
@@ -38,7 +40,7 @@ class ResidualForces:
         if self.mode == "off":
             return {"force": np.zeros((n, 0, 3)), "point": np.zeros((n, 0, 3)), "qfrc_root": None, "xfrc": None}
         if self.mode == "implicit":
-            head = heading_quat(root_quat)
+            head = heading_quat(root_quat, self.heading_axis)
             force = rotate(head, self.scale * action[:, 0:3])
             torque_world = rotate(head, self.scale * action[:, 3:6] * self.torque_mask)
             # A free joint's rotational DoFs take torque in the body's own frame.

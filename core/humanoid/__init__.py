@@ -49,6 +49,24 @@ class Humanoid:
         return [i for i, p in enumerate(self.plan) if p.role in END_EFFECTOR_ROLES]
 
     @property
+    def heading_axis(self):
+        """(3,) the root-frame axis whose yaw is the humanoid's heading: x, unless x is the
+        body's up (a BVH root like Bandai's, whose x points up the spine), then y.
+
+        The up direction is the root-to-head vector in the rest pose (all angles zero). The
+        yaw of an axis near the vertical is ill-conditioned: a few degrees of sway swing it by
+        tens of degrees, which made a Bandai humanoid's heading frame jitter ~4 rad/s."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_kinematics(self.model, data)
+        ids = self.body_ids
+        top = [i for i, p in enumerate(self.plan) if p.role in ("head", "neck")]
+        tip = top[0] if top else int(np.argmax(data.xpos[ids, 2]))
+        root_mat = data.xmat[ids[0]].reshape(3, 3)
+        up = root_mat.T @ (data.xpos[ids[tip]] - data.xpos[ids[0]])
+        up_axis = int(np.argmax(np.abs(up)))
+        return np.eye(3)[1 if up_axis == 0 else 0]
+
+    @property
     def mass_kg(self):
         return float(self.model.body_mass.sum())
 

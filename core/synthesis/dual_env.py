@@ -85,7 +85,8 @@ class DualEnv(ImitationEnv):
             q = to_qpos(feats[b], fps, xy, h)
             seg_q = np.concatenate([self.datas[i].qpos[None].copy(), q], axis=0)
             seg_q[1:, 2] += self.lift
-            arrays = tracking_arrays(reference_from_qpos(self.humanoid, seg_q, fps, self.scratch), self.parents)
+            arrays = tracking_arrays(reference_from_qpos(self.humanoid, seg_q, fps, self.scratch), self.parents,
+                                     self.heading_axis)
             for key, value in arrays.items():
                 if key not in self.seg:
                     self.seg[key] = np.zeros((self.num_envs,) + value.shape)
