@@ -98,6 +98,18 @@ def test_resume_refuses_changed_settings_and_fresh_start_refuses_a_used_dir(tmp_
     torch.set_num_threads(1)
 
 
+def test_resume_accepts_a_setting_added_since_the_checkpoint(tmp_path):
+    run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path, job_config={"env": {"clip": "05_06"}})
+    # A newer code version knows one more setting; the job's loader gave it the job's value.
+    newer = {"env": {"clip": "05_06", "heading_axis": "x"}}
+    res = run_training(PointMassEnv, CFG, Budget(iterations=2), tmp_path, resume=True, job_config=newer)
+    assert res.iteration == 2 and load_checkpoint(tmp_path)[0]["fingerprint"]["job"] == newer
+    # Once the checkpoint has it, changing it is a difference again.
+    with pytest.raises(ConfigError, match="job.env.heading_axis"):
+        run_training(PointMassEnv, CFG, Budget(iterations=3), tmp_path, resume=True,
+                     job_config={"env": {"clip": "05_06", "heading_axis": "auto"}})
+
+
 class WiderPointMass(PointMassEnv):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

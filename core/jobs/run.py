@@ -57,13 +57,16 @@ def _fingerprint(ppo_config, job_config):
     return {"ppo": ppo, "job": to_dict(job_config or {})}
 
 
-def _diff(a, b, prefix=""):
-    """Dotted keys whose values differ between two nested dicts."""
+def _diff(a, b, prefix="", added_ok=False):
+    """Dotted keys whose values differ between two nested dicts; added_ok: keys that only b
+    has do not count (settings added to the code after a was written)."""
     keys = []
     for k in sorted(set(a) | set(b)):
+        if added_ok and k not in a:
+            continue
         va, vb = a.get(k), b.get(k)
         if isinstance(va, dict) and isinstance(vb, dict):
-            keys += _diff(va, vb, f"{prefix}{k}.")
+            keys += _diff(va, vb, f"{prefix}{k}.", added_ok)
         elif va != vb:
             keys.append(f"{prefix}{k}")
     return keys
@@ -76,8 +79,11 @@ def _load_compatible(job_dir, cfg_hash, fingerprint):
         return None
     saved = load_checkpoint(job_dir)
     meta = saved[0]
-    if meta["config_hash"] != cfg_hash:
-        changed = _diff(meta.get("fingerprint", {}), fingerprint)
+    old = meta.get("fingerprint")
+    # A setting added to the code since the checkpoint is no difference: the job's loader
+    # gives it the value the job had (e.g. core.synthesis.job.resolve_dual for saved jobs).
+    if meta["config_hash"] != cfg_hash and (old is None or _diff(old, fingerprint, added_ok=True)):
+        changed = _diff(old or {}, fingerprint)
         raise ConfigError(
             f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
             f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
