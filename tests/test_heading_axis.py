@@ -1,5 +1,6 @@
-"""The heading frame of a humanoid whose root x axis points up the spine (Bandai's BVH): its
-heading comes from an axis that stays horizontal, so sway does not swing it."""
+"""The heading frame of a humanoid whose root x axis points up the spine (Bandai's BVH): with
+env.heading_axis 'auto' its heading comes from an axis that stays horizontal, so sway does
+not swing it; the default 'x' follows the lean (core.envs.config)."""
 import numpy as np
 import pytest
 
@@ -52,14 +53,14 @@ def test_sway_leaves_the_heading_alone_on_the_chosen_axis():
     assert heading_difference(heading_quat(q), via_y) == pytest.approx(np.pi / 2, abs=0.05)
 
 
-def test_envs_use_the_humanoids_axis_unless_told_x(bandai):
+def test_envs_use_the_roots_x_unless_told_auto(bandai):
     hum, ref = bandai
-    auto = ImitationEnv(hum, ref, EnvConfig(num_envs=1, num_threads=1), RewardConfig())
-    old = ImitationEnv(hum, ref, EnvConfig(num_envs=1, num_threads=1, heading_axis="x"), RewardConfig())
+    auto = ImitationEnv(hum, ref, EnvConfig(num_envs=1, num_threads=1, heading_axis="auto"), RewardConfig())
+    old = ImitationEnv(hum, ref, EnvConfig(num_envs=1, num_threads=1), RewardConfig())
     assert list(auto.heading_axis) == [0.0, 1.0, 0.0] and old.heading_axis is None
     assert auto.residual.heading_axis is auto.heading_axis, "the implicit wrench is in the same frame"
     # Walking forward, the root velocity seen in the heading frame keeps its direction on
-    # the chosen axis; on x it swings with the sway.
+    # the horizontal axis; on x it swings with the lean.
     auto.reset(seed=0)
     lin = auto.ref_lin_vel[:, :2]
     speed = np.linalg.norm(lin, axis=1)

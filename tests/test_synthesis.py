@@ -102,25 +102,21 @@ def test_train_dual_warm_starts_with_longer_episodes(dual_job, tmp_path):
 
 
 def test_new_dual_jobs_drop_the_yaw_torque_and_saved_ones_keep_what_they_had(dual_job, tmp_path):
-    """Also the heading axis: jobs saved before it had the root's x axis (core.envs.config)."""
     from core.synthesis.job import build_dual, load_dual_job, make_dual_env, resolve_dual
 
     saved = json.loads((dual_job / "config.json").read_text())
     assert saved["env"]["implicit_yaw_torque"] is False, "the tiny job was trained without it, and says so"
-    assert saved["env"]["heading_axis"] == "auto"
     job = load_dual_job(dual_job)
     env = make_dual_env(job, build_dual(job), num_envs=1, segments=1, num_threads=1)
     assert list(env.residual.torque_mask) == [1.0, 1.0, 0.0], "roll and pitch stay, the vertical goes"
     assert resolve_dual({"kinematic": saved["kinematic"], "env": {"implicit_yaw_torque": True}}).env.implicit_yaw_torque
     # A job folder written before the option existed was trained with the paper's 6-D root wrench.
-    del saved["env"]["implicit_yaw_torque"], saved["env"]["heading_axis"]
+    del saved["env"]["implicit_yaw_torque"]
     old = tmp_path / "old"
     old.mkdir()
     (old / "config.json").write_text(json.dumps(saved))
-    old_job = load_dual_job(old)
-    assert old_job.env.implicit_yaw_torque and old_job.env.heading_axis == "x"
-    new_job = resolve_dual(saved)
-    assert not new_job.env.implicit_yaw_torque and new_job.env.heading_axis == "auto"
+    assert load_dual_job(old).env.implicit_yaw_torque
+    assert not resolve_dual(saved).env.implicit_yaw_torque
 
 
 def test_synthesize_refuses_a_directory_without_policy(tmp_path):

@@ -100,11 +100,14 @@ class EnvConfig:
     6-D eta_r). False drops it: a Bandai dual policy used it to turn ~1.4 rad/s whatever its
     forecasts did, and without it played back at -0.2 rad/s (not trained that way). New dual
     jobs default to False (core.synthesis.job.DUAL_IMPLICIT_YAW_TORQUE)."""
-    heading_axis: str = "auto"
+    heading_axis: str = "x"
     """The root-frame axis whose yaw is the heading (observations, rewards and the implicit
-    residual force are in the heading frame): 'auto' is the humanoid's (x, or y when x points
-    up the spine as in Bandai's BVH); 'x' always the root's x, which made a Bandai heading
-    jitter ~4 rad/s (what dual jobs saved without this key had)."""
+    residual force are in the heading frame): 'x' the root's x axis (the paper's); 'auto' the
+    humanoid's heading_axis, one that stays horizontal (y for a BVH root whose x points up the
+    spine, as Bandai's). On Bandai, x's yaw follows the direction the spine leans (~4 rad/s of
+    jitter), so the "heading" frame is in effect a lean frame; trained from scratch at equal
+    samples (650 k, dual policy), x reached 189-frame episodes and auto 56, so x stays the
+    default."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"

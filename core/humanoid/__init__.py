@@ -55,7 +55,7 @@ class Humanoid:
 
         The up direction is the root-to-head vector in the rest pose (all angles zero). The
         yaw of an axis near the vertical is ill-conditioned: a few degrees of sway swing it by
-        tens of degrees, which made a Bandai humanoid's heading frame jitter ~4 rad/s."""
+        tens of degrees (env.heading_axis 'auto' uses this axis; 'x' is the default)."""
         data = mujoco.MjData(self.model)
         mujoco.mj_kinematics(self.model, data)
         ids = self.body_ids

@@ -63,8 +63,6 @@ def resolve_dual(raw, saved=False):
     ppo.setdefault("seed", seed)
     env = dict(raw.get("env") or {})
     env.setdefault("implicit_yaw_torque", True if saved else DUAL_IMPLICIT_YAW_TORQUE)
-    if saved:
-        env.setdefault("heading_axis", "x")  # before the key, the heading was always the root's x axis's
     env = from_dict(EnvConfig, env, "env")
     return DualJob(kinematic=os.path.abspath(raw["kinematic"]), segments=int(raw.get("segments", 5)),
                    env=env,
