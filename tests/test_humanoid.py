@@ -118,3 +118,18 @@ def test_non_humanoids_are_refused():
             build(load(mocap(rel)))
         assert isinstance(err.value, MocapFormatError)
         assert rel.split("/")[-1] in str(err.value)
+
+
+def test_a_bvh_channel_near_pi_gets_a_limit_like_its_mirror():
+    """Bandai's UpperLeg_L_Zrotation runs 2.9 to 3.5 rad in the file; the hinge angles centre
+    it on -3.1. Its range came from the raw channel (on the other turn, cut at pi) widened to
+    hold the hinge angles: the whole circle, no limit, while the right hip had one."""
+    clip = load(mocap("bandai/dataset-2_normal/dataset-2_run_normal_001.bvh"))
+    raw = clip.motion.angles[:, clip.skeleton.dof_slices[clip.skeleton.index["UpperLeg_L"]]][:, 0]
+    assert raw.min() < np.pi < raw.max(), "the file's channel crosses pi"
+    m = build(clip).model
+    left, right = m.joint("UpperLeg_L_Zrotation").range, m.joint("UpperLeg_R_Zrotation").range
+    assert np.ptp(left) < 1.5 and np.ptp(right) < 1.5
+    assert np.allclose(left, right, atol=0.1)
+    widths = m.jnt_range[1:, 1] - m.jnt_range[1:, 0]
+    assert widths.max() < np.pi, "no hinge of a walking clip is left without a limit"

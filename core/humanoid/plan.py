@@ -65,11 +65,15 @@ def is_cmu(skeleton):
 
 
 def _clip_limits(clip, j, margin):
-    """BVH joints have no limits: the clip's own range widened by `margin` (radians), within +-pi."""
-    ang = clip.motion.angles[:, clip.skeleton.dof_slices[j]]
-    lo = np.maximum(ang.min(axis=0) - margin, -np.pi)
-    hi = np.minimum(ang.max(axis=0) + margin, np.pi)
-    return np.stack([lo, hi], axis=1)
+    """BVH joints have no limits: the clip's own range widened by `margin` (radians).
+
+    The channels are unwrapped and centred by whole turns as core.reference.clip_qpos does
+    for the hinges. Raw and cut at +-pi, a channel past pi (Bandai's UpperLeg_L_Zrotation,
+    2.9 to 3.5 rad) got a range on the other turn from its hinge angle (-3.1), and the range
+    widened to hold both was the whole circle: no limit on one hip, while the other had one."""
+    ang = np.unwrap(clip.motion.angles[:, clip.skeleton.dof_slices[j]], axis=0)
+    ang = ang - 2 * np.pi * np.round(ang.mean(axis=0) / (2 * np.pi))
+    return np.stack([ang.min(axis=0) - margin, ang.max(axis=0) + margin], axis=1)
 
 
 def make_plan(clip, config):
