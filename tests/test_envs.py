@@ -65,7 +65,7 @@ def test_presets_and_unknown_keys():
     assert reward_config("ballet-paper") == RewardConfig()  # the paper's weights are the dataclass defaults
     assert reward_config("ballet").w_root_xy == 0.1
     dual = reward_config("dual")
-    assert (dual.w_root_xy, dual.w_heading, dual.w_residual, dual.k_residual) == (0.1, 0.1, 0.1, 0.02)
+    assert (dual.w_root_xy, dual.w_heading, dual.w_residual, dual.k_residual) == (0.1, 0.1, 0.15, 0.1)
     assert RewardConfig().w_heading == 0.0  # not in the paper's reward
     acro = reward_config("acrobatics")
     assert (acro.w_pose, acro.w_vel, acro.w_ee, acro.w_com, acro.k_ee) == (0.3, 0.1, 0.45, 0.1, 5.0)

@@ -59,8 +59,10 @@ REWARD_PRESETS = {
     # forecast's path on the floor and its heading (without them the humanoid lagged 0.6 m
     # behind the forecasts at half their speed and turned left ~1 rad/s whatever they did),
     # and a residual regularizer that does not saturate (exp(-1 |f / 100 N|^2) is ~0 at body
-    # weight, so it told the policy nothing: k 0.02 gives 0.44 there).
-    "dual": dict(w_root_xy=0.1, w_heading=0.1, w_residual=0.1, k_residual=0.02),
+    # weight, so it told the policy nothing). k 0.1 (0.59 at 230 N) with weight 0.15: trained
+    # on 2.1 M samples from one policy, it pushed 250 N where k 0.02 / 0.1 pushed 313 N, with
+    # the same falls (1 in 5 x 600 s) and a little less turning.
+    "dual": dict(w_root_xy=0.1, w_heading=0.1, w_residual=0.15, k_residual=0.1),
     "acrobatics": dict(w_pose=0.3, w_vel=0.1, w_ee=0.45, w_root=0.0, w_root_vel=0.0, w_com=0.1, w_residual=0.05,
                        k_vel=0.005, k_ee=5.0, k_com=100.0),
 }
