@@ -314,7 +314,8 @@ class ImitationEnv:
                                              ref["ang_vel"], rc.k_root_vel),
             "com": R.com_term(s["com"], ref["com"], rc.k_com),
             "root_xy": R.root_xy_term(qpos[:, :2], ref["qpos"][:, :2], rc.k_root_xy),
-            "heading": R.heading_term(heading_difference(head, heading_quat(ref["qpos"][:, 3:7], self.heading_axis)), rc.k_heading),
+            "heading": R.heading_term(heading_difference(head, heading_quat(ref["qpos"][:, 3:7], self.heading_axis)),
+                                      rc.k_heading),
         }
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
                    "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading}
