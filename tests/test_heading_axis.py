@@ -62,11 +62,11 @@ def test_envs_use_the_roots_x_unless_told_auto(bandai):
     # Walking forward, the root velocity seen in the heading frame keeps its direction on
     # the horizontal axis; on x it swings with the lean.
     auto.reset(seed=0)
-    lin = auto.ref_lin_vel[:, :2]
+    lin = auto.ref_arrays["lin_vel"][:, :2]
     speed = np.linalg.norm(lin, axis=1)
     moving = speed > 0.5
     angle = np.arctan2(lin[moving, 1], lin[moving, 0])
-    old_lin = old.ref_lin_vel[moving, :2]
+    old_lin = old.ref_arrays["lin_vel"][moving, :2]
     old_angle = np.arctan2(old_lin[:, 1], old_lin[:, 0])
     spread = lambda a: np.abs(np.angle(np.exp(1j * (a - np.angle(np.exp(1j * a).mean()))))).mean()
     assert spread(angle) < 0.25 and spread(old_angle) > 2 * spread(angle), (spread(angle), spread(old_angle))

@@ -35,6 +35,15 @@ def tracking_obs(qpos, target, head):
     return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset], axis=1)
 
 
+def tracking_arrays(ref, parents, heading_axis=None):
+    """The per-frame arrays the imitation reward reads, from a Reference (a clip's, or a
+    forecast segment's): dict of (T, ...); heading_axis as in core.envs.frames.heading_quat."""
+    head = heading_quat(ref.qpos[:, 3:7], heading_axis)
+    return {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
+            "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
+            "lin_vel": inverse_rotate(head, ref.qvel[:, 0:3]), "ang_vel": ref.qvel[:, 3:6], "com": ref.com}
+
+
 class ImitationEnv:
     """Batched imitation environment implementing the VecEnv protocol of core.ppo.rollout."""
 
@@ -88,12 +97,7 @@ class ImitationEnv:
 
     def _prepare_reference(self):
         ref = self.ref
-        self.ref_local = R.local_quats(ref.body_quat, self.parents)
-        root_q = ref.qpos[:, 3:7]
-        head = heading_quat(root_q, self.heading_axis)
-        self.ref_ee_rel = inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3])
-        self.ref_lin_vel = inverse_rotate(head, ref.qvel[:, 0:3])
-        self.ref_ang_vel = ref.qvel[:, 3:6]
+        self.ref_arrays = tracking_arrays(ref, self.parents, self.heading_axis)
         if self.config.action_base == "fixed":
             lo, hi = ref.qpos[:, 7:].min(axis=0), ref.qpos[:, 7:].max(axis=0)
             self.fixed_base = (lo + hi) / 2
@@ -120,10 +124,7 @@ class ImitationEnv:
 
     def _ref_now(self):
         """Reference quantities at each env's current frame: dict of (N, ...) arrays."""
-        t = self.t
-        return {"qpos": self.ref.qpos[t], "qvel": self.ref.qvel[t], "local": self.ref_local[t],
-                "ee_rel": self.ref_ee_rel[t], "lin_vel": self.ref_lin_vel[t], "ang_vel": self.ref_ang_vel[t],
-                "com": self.ref.com[t]}
+        return {key: value[self.t] for key, value in self.ref_arrays.items()}
 
     def _ref_next_qpos(self):
         """(N, nq) reference qpos of the frame each env steps to."""

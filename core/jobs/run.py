@@ -22,9 +22,10 @@ Resuming with a changed PPO config or job_config is refused (ConfigError naming 
 changed keys); the budget may change (e.g. to train longer). To go on with other settings
 (longer episodes, a lower learning rate), start a new job with `init_from`: a warm start
 from another job's last checkpoint (networks and normalizer; fresh optimizer, numbering
-from 1). A resume with no checkpoint yet (killed while starting) starts from scratch. Env episodes restart on resume (the
-simulator state mid-episode is not checkpointed); each sampling worker's random streams
-(episodes, action noise) continue via the sampler's state_dict (core.sampling).
+from 1). A resume with no checkpoint yet (killed while starting) starts from scratch. Env
+episodes restart on resume (the simulator state mid-episode is not checkpointed); each
+sampling worker's random streams (episodes, action noise) continue via the sampler's
+state_dict (core.sampling).
 """
 import dataclasses
 import os

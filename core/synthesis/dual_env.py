@@ -14,8 +14,8 @@ policy knows which of the CVAE's futures it is tracking.
 import mujoco
 import numpy as np
 
-from ..envs.imitation import ImitationEnv, tracking_obs
-from .segments import reference_from_qpos, tracking_arrays
+from ..envs.imitation import ImitationEnv, tracking_arrays, tracking_obs
+from .segments import reference_from_qpos
 
 
 class DualEnv(ImitationEnv):

@@ -1,9 +1,7 @@
-"""Reference quantities of a qpos trajectory (a forecast segment or a data clip)."""
+"""Reference quantities of a qpos trajectory (a forecast segment or a data clip) by kinematics."""
 import mujoco
 import numpy as np
 
-from ..envs import rewards as R
-from ..envs.frames import heading_quat, inverse_rotate
 from ..reference import Reference, finite_velocities
 
 
@@ -24,12 +22,3 @@ def reference_from_qpos(humanoid, qpos, fps, data=None):
                      body_pos=body_pos, body_quat=body_quat, ee_pos=body_pos[:, ee], com=com,
                      lowest_root_z=float(qpos[:, 2].min()), z_shift_m=0.0,
                      body_names=[p.name for p in humanoid.plan], ee_names=[humanoid.plan[i].name for i in ee])
-
-
-def tracking_arrays(ref, parents, heading_axis=None):
-    """The per-frame arrays the imitation reward reads, from a Reference: dict of (T, ...);
-    heading_axis: the env's (core.envs.frames.heading_quat)."""
-    head = heading_quat(ref.qpos[:, 3:7], heading_axis)
-    return {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
-            "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
-            "lin_vel": inverse_rotate(head, ref.qvel[:, 0:3]), "ang_vel": ref.qvel[:, 3:6], "com": ref.com}
