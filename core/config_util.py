@@ -11,7 +11,10 @@ ignored setting. Nested dataclass fields are built recursively; tuple fields acc
 import dataclasses
 import hashlib
 import json
+import types
 import typing
+
+from .config_limits import DEFAULT, limit
 
 
 class ConfigError(ValueError):
@@ -37,39 +40,44 @@ def from_dict(cls, d, where=None):
             f"known settings are: {', '.join(sorted(fields))}"
         )
     hints = typing.get_type_hints(cls)
-    kwargs = {k: _convert(hints.get(k), v, f"{where}.{k}") for k, v in d.items()}
+    kwargs = {k: _convert(hints.get(k), v, f"{where}.{k}", limit(cls.__name__, k)) for k, v in d.items()}
     return cls(**kwargs)
 
 
-def _convert(tp, value, where):
+def _convert(tp, value, where, rng=DEFAULT):
     """Check and coerce a JSON value to the annotated type: lists -> tuples, dicts -> nested
-    dataclasses, int -> float; int/float/str/bool must match (ConfigError naming the key).
-    Other annotations pass through for the dataclass's own checks."""
+    dataclasses, int -> float; int/float/str/bool must match, and numbers lie in `rng`
+    (config_limits; ConfigError naming the key and what is allowed). Other annotations pass
+    through for the dataclass's own checks."""
     if tp is None:
         return value
     if dataclasses.is_dataclass(tp) and isinstance(value, dict):
         return from_dict(tp, value, where)
     origin = typing.get_origin(tp)
-    if origin is typing.Union or str(origin) == "types.UnionType":
+    if origin is typing.Union or origin is types.UnionType:
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:
             return None
         if len(args) == 1:
-            return _convert(args[0], value, where)
+            return _convert(args[0], value, where, rng)
         return value
     if tp is tuple or origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {value!r}")
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
+            return tuple(_convert(args[0], v, f"{where}[{i}]", rng) for i, v in enumerate(value))
         return tuple(value)
-    if tp is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if tp in (int, float, str, bool):
+    if tp in (int, float):
         # bool is an int in Python, but `"epochs": true` is a mistake, not 1
-        if not isinstance(value, tp) or (tp is not bool and isinstance(value, bool)):
-            raise ConfigError(f"{where}: expected {tp.__name__}, got {value!r}")
+        numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not numeric or (tp is int and not isinstance(value, int)):
+            raise ConfigError(f"{where}: expected {rng.describe(tp is int)}, got {value!r}")
+        if not rng.allows(value):
+            raise ConfigError(f"{where}: {value!r} is out of range; allowed: {rng.describe(tp is int)}")
+        return float(value) if tp is float else value
+    if tp in (str, bool) and not isinstance(value, tp):
+        raise ConfigError(f"{where}: expected {'true or false' if tp is bool else 'a string'}, got {value!r}")
     return value
 
 

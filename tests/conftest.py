@@ -15,3 +15,14 @@ def mocap(rel):
     path = MOCAP / rel
     assert path.exists(), f"missing shared mocap file {path}"
     return path
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Print the fault table (tests/faults.py) of the fault-injection tests that ran."""
+    import faults
+
+    lines = faults.table()
+    if lines:
+        terminalreporter.section("fault table")
+        for line in lines:
+            terminalreporter.write_line(line)
