@@ -12,6 +12,9 @@ import numpy as np
 
 GRAVITY = 9.81
 CONTACT_HEIGHT_M = 0.02
+SUCCESS_MAX_ERROR_M = 0.3
+"""Success (issue 13): the clip played to its end without a fall, and no frame's mean joint
+position error above this (a policy that stays up but wanders off the motion is no success)."""
 
 
 class Recorder:
@@ -37,6 +40,10 @@ class Recorder:
         rows["body_quat"].append(data.xquat[env.humanoid.body_ids].copy())
         rows["residual_force"].append(zero if force is None else force)
         rows["residual_point"].append(zero if point is None else point)
+        self._record_contacts()
+
+    def _record_contacts(self):
+        env, data, rows = self.env, self.data, self.rows
         mujoco.mj_collision(env.model, data)
         touching, depth = set(), 0.0
         for c in data.contact[:data.ncon]:
@@ -84,23 +91,66 @@ def residual_magnitudes(run):
     return np.linalg.norm(run["residual_force"], axis=2).sum(axis=1)
 
 
-def metrics_of(run, reference, mass_kg, start=0):
-    """The metrics of DESIGN.md from a play() record."""
+def play_reference(env, reference, start=0, frames=None):
+    """The reference itself through a Recorder (kinematics only, env 0's data): its foot
+    contacts, skating and penetration by the same measure as a simulated run's."""
+    data = env.datas[0]
+    rec = Recorder(env)
+    stop = reference.frames if frames is None else min(reference.frames, start + frames)
+    for t in range(start, stop):
+        data.qpos[:] = reference.qpos[t]
+        mujoco.mj_kinematics(env.model, data)
+        rec.rows["body_pos"].append(data.xpos[env.humanoid.body_ids].copy())
+        rec._record_contacts()
+    return {"foot_contact": np.array(rec.rows["foot_contact"]), "body_pos": np.array(rec.rows["body_pos"]),
+            "penetration": np.array(rec.rows["penetration"]), "foot_index": np.array(rec.foot_index, dtype=int)}
+
+
+def frame_errors(body_pos, ref_body_pos):
+    """(F,) mean over bodies of the world position error, m; body_pos, ref_body_pos (F, B, 3)."""
+    return np.linalg.norm(body_pos - ref_body_pos, axis=2).mean(axis=1)
+
+
+def root_relative_mpjpe_mm(body_pos, ref_body_pos):
+    """MPJPE after moving each frame's root (body 0) onto the reference's, mm: how well the
+    pose is tracked, whatever the drift on the floor. body_pos, ref_body_pos (F, B, 3)."""
+    rel = (body_pos - body_pos[:, :1]) - (ref_body_pos - ref_body_pos[:, :1])
+    return float(np.linalg.norm(rel, axis=2).mean() * 1000)
+
+
+def metrics_of(run, reference, mass_kg, start=0, reference_run=None):
+    """The metrics of DESIGN.md from a play() record; reference_run: play_reference() of the
+    same frames, for the reference's own foot skating and penetration."""
     f = run["body_pos"].shape[0]
     ref = reference.body_pos[start:start + f]
-    mpjpe = float(np.linalg.norm(run["body_pos"] - ref, axis=2).mean() * 1000)
+    errors = frame_errors(run["body_pos"], ref)
+    mpjpe = float(errors.mean() * 1000)
     mags = residual_magnitudes(run)[1:] if run["residual_force"].size else np.zeros(1)
     skate = foot_skating(run, reference.fps)
+    whole = start + f >= reference.frames
+    off = np.flatnonzero(errors > SUCCESS_MAX_ERROR_M)
+    off_frame = start + int(off[0]) if off.size else None
+    success = run["fall_frame"] is None and whole and off_frame is None
+    ends = [e for e in (run["fall_frame"], off_frame) if e is not None]
+    extra = {}
+    if reference_run is not None:
+        extra = {"ref_foot_skating_m_s": round(foot_skating(reference_run, reference.fps), 4),
+                 "ref_ground_penetration_mm": round(float(reference_run["penetration"].max() * 1000), 2)}
     return {
         "mpjpe_mm": round(mpjpe, 2),
-        "success": run["fall_frame"] is None,
+        "mpjpe_root_mm": round(root_relative_mpjpe_mm(run["body_pos"], ref), 2),
+        "max_frame_error_mm": round(float(errors.max() * 1000), 2),
+        "success": success,
         "fall_frame": run["fall_frame"],
+        "off_track_frame": off_frame,
         "frames": int(f),
+        "frames_tracked": int(min(ends) - start if ends else f),
         "residual_force_mean_n": round(float(mags.mean()), 3),
         "residual_force_peak_n": round(float(mags.max()), 3),
         "residual_force_body_weight_ratio": round(float(mags.mean() / (mass_kg * GRAVITY)), 5),
         "foot_skating_m_s": round(skate, 4),
         "ground_penetration_mm": round(float(run["penetration"].max() * 1000), 2),
+        **extra,
     }
 
 
@@ -118,19 +168,40 @@ def foot_skating(run, fps, pairs=None):
     return float(np.mean(speeds)) if speeds else 0.0
 
 
-def evaluate_job(job_dir):
-    """Evaluate the policy of a job directory; writes result.npz and metrics.json there."""
-    from .jobs import load_policy
+def evaluate_policy(job, humanoid, reference, policy, where="the policy"):
+    """Play `policy` (obs -> mean action) over the whole clip from frame 0 without start
+    noise; -> (play() record, metrics dict). Any episode cut of the job's training
+    (env.max_episode_frames, tracking-error ends) is off: the user's clip is played whole."""
+    from .training import make_env
+
+    env = make_env(job, humanoid, reference, num_envs=1, num_threads=1, **EVALUATION_ENV)
+    policy.check_fits(env, where)
+    run = play(env, policy)
+    frames = run["body_pos"].shape[0]
+    metrics = metrics_of(run, reference, humanoid.mass_kg, reference_run=play_reference(env, reference, frames=frames))
+    return run, metrics
+
+
+EVALUATION_ENV = {"init_noise": 0.0, "max_episode_frames": 0}
+"""Env settings of an evaluation, whatever the job trained with."""
+
+
+def evaluate_job(job_dir, which="auto"):
+    """Evaluate the policy of a job directory; writes result.npz and metrics.json there.
+    which: 'best' (best.pt, the best evaluated while training), 'last' (policy.pt), or
+    'auto' (best when there is one: a job is usable while it still trains)."""
+    from .jobs import policy_file
+    from .jobs.checkpoint import load_policy, read_policy_meta
     from .jobs.files import atomic_write, write_json
-    from .training import build_problem, make_env, read_config_file
+    from .training import build_problem, read_config_file
 
     job = read_config_file(os.path.join(job_dir, "config.json"))
     clip, hum, ref = build_problem(job)
-    policy = load_policy(job_dir)
-    env = make_env(job, hum, ref, num_envs=1, num_threads=1, init_noise=0.0)
-    policy.check_fits(env, job_dir)
-    run = play(env, policy)
-    metrics = metrics_of(run, ref, hum.mass_kg)
+    path, chosen = policy_file(job_dir, which)
+    policy = load_policy(path)
+    run, metrics = evaluate_policy(job, hum, ref, policy, str(path))
+    meta = read_policy_meta(path)
+    metrics.update(policy=chosen, policy_iteration=meta.get("iteration"), policy_samples=meta.get("samples"))
     arrays = {k: v for k, v in run.items() if k not in ("fall_frame", "penetration")}
     arrays.update(ref_body_pos=ref.body_pos[:run["body_pos"].shape[0]], body_names=np.array(ref.body_names),
                   fps=np.array(ref.fps), residual_mode=np.array(job.env.residual_mode))

@@ -8,7 +8,8 @@ The JSON config of a job (every key optional except `clip`; unknown keys are err
      "ppo_preset": "fast", "ppo": {PPOConfig overrides},
      "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0,
      "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null},   (core.sampling)
-     "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25}}   (core.mocap.repair)
+     "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25},   (core.mocap.repair)
+     "evaluation": {"interval_s": 30}}   (EvaluationConfig: the quality measured while training)
 """
 import dataclasses
 import functools
@@ -25,10 +26,23 @@ from .sampling import EnvShards, SamplerConfig
 from .sampling.config import RESUME_FREE, sampler_from_config
 
 TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward_preset", "reward",
-            "ppo_preset", "ppo", "budget", "seed", "sampler", "repair"}
+            "ppo_preset", "ppo", "budget", "seed", "sampler", "repair", "evaluation"}
 DEFAULT_BUDGET = {"minutes": 10.0}
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
+
+
+@dataclasses.dataclass
+class EvaluationConfig:
+    """The evaluations a training job makes of itself (evals.jsonl, best.pt: core.jobs.evals)."""
+
+    interval_s: float = 30.0
+    """Seconds of training between two plays of the whole clip (0: only after the first and
+    the last iteration). One play of a 30 s clip costs about a second on one core."""
+
+    def __post_init__(self):
+        if not self.interval_s >= 0:
+            raise ConfigError(f"evaluation.interval_s must be >= 0 seconds, got {self.interval_s!r}")
 
 
 class JobMethods:
@@ -61,6 +75,7 @@ class Job(JobMethods):
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
     repair: RepairConfig = dataclasses.field(default_factory=RepairConfig)
+    evaluation: EvaluationConfig = dataclasses.field(default_factory=EvaluationConfig)
 
 
 def resume_identity(job):
@@ -70,6 +85,7 @@ def resume_identity(job):
     d = to_dict(job)
     d.pop("budget")
     d.pop("ppo")
+    d.pop("evaluation", None)
     d["env"].pop("num_threads", None)
     for key in RESUME_FREE:
         d.get("sampler", {}).pop(key, None)
@@ -110,7 +126,8 @@ def resolve(raw, base_dir=None):
                ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed,
                sampler=sampler_from_config(raw.get("sampler"), env),
-               repair=from_dict(RepairConfig, raw.get("repair") or {}, "repair"))
+               repair=from_dict(RepairConfig, raw.get("repair") or {}, "repair"),
+               evaluation=from_dict(EvaluationConfig, raw.get("evaluation") or {}, "evaluation"))
 
 
 def read_config_file(path):
@@ -151,6 +168,16 @@ def env_shards(job, humanoid, reference):
     """The job's training envs as an EnvShards recipe (what the sampler splits into workers)."""
     return EnvShards(functools.partial(make_env, job, humanoid, reference), num_envs=job.env.num_envs,
                      seed=job.seed, threaded=True, num_threads=job.env.num_threads)
+
+
+def job_evaluator(job, humanoid, reference):
+    """policy -> metrics of one play of the whole clip (core.evaluate.evaluate_policy)."""
+    from .evaluate import evaluate_policy
+
+    def evaluate(policy):
+        return evaluate_policy(job, humanoid, reference, policy, job.clip)[1]
+
+    return evaluate
 
 
 def make_env(job, humanoid, reference, num_envs=None, seed=None, **env_overrides):

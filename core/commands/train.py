@@ -89,7 +89,7 @@ def raw_config(args):
 
 def run(args):
     from ..jobs import run_training
-    from ..training import build_problem_with_repairs, env_shards, resolve
+    from ..training import build_problem_with_repairs, env_shards, job_evaluator, resolve
 
     job = resolve(raw_config(args))
     if args.print_config:
@@ -104,17 +104,28 @@ def run(args):
               f"(joints turning faster than {job.repair.max_joint_speed_deg_s:g} deg/s; see repairs.json)", flush=True)
 
     def on_iteration(rec):
-        if not args.quiet:
-            print(f"iter {rec['iteration']:4d}  samples {rec['samples']:8d}  return {rec.get('imitation_return') or 0:.3f}  "
-                  f"len {rec.get('episode_len') or 0:6.1f}  {rec.get('steps_per_s') or 0:7.0f} steps/s  "
-                  f"eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
+        if args.quiet:
+            return
+        print(f"iter {rec['iteration']:4d}  samples {rec['samples']:8d}  return {rec.get('imitation_return') or 0:.3f}  "
+              f"len {rec.get('episode_len') or 0:6.1f}  {rec.get('steps_per_s') or 0:7.0f} steps/s  "
+              f"eta {rec.get('eta_s') or 0:6.0f} s", flush=True)
+        if "eval" in rec:
+            print(f"  eval: {eval_line(rec['eval'])}", flush=True)
 
     result = run_training(env_shards(job, hum, ref), job.ppo, job.budget, args.job_dir, resume=args.resume,
                           job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
-                          init_from=args.init_from)
+                          init_from=args.init_from, evaluate=job_evaluator(job, hum, ref),
+                          eval_interval_s=job.evaluation.interval_s)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0
+
+
+def eval_line(e):
+    """One evaluation record as a line for people."""
+    played = "success" if e["success"] else f"off the clip at frame {e['frames_tracked']}"
+    return (f"{played}, MPJPE {e['mpjpe_mm']:.0f} mm (root-relative {e['mpjpe_root_mm']:.0f} mm), residual force "
+            f"{100 * e['residual_force_body_weight_ratio']:.0f} % of body weight{'  [best]' if e.get('best') else ''}")
 
 
 def write_job_files(job_dir, job, hum, ref, repairs=()):

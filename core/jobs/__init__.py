@@ -11,12 +11,12 @@ Directory layout (files.py): status.json, progress.jsonl, checkpoint.pt + checkp
 policy.pt + policy.json. The job's own config file is written by whoever launches it.
 """
 from .budget import Budget
-from .checkpoint import load_checkpoint, load_policy, save_policy
+from .checkpoint import load_checkpoint, load_policy, policy_file, save_policy
 from .progress import read_progress
 from .run import TrainResult, run_training
 from .signals import StopFlag
 from .status import CANCELLED, DONE, FAILED, QUEUED, RUNNING, pid_alive, read_status, write_status
 
 __all__ = ["Budget", "CANCELLED", "DONE", "FAILED", "QUEUED", "RUNNING", "StopFlag", "TrainResult",
-           "load_checkpoint", "load_policy", "pid_alive", "read_progress", "read_status",
+           "load_checkpoint", "load_policy", "pid_alive", "policy_file", "read_progress", "read_status",
            "run_training", "save_policy", "write_status"]

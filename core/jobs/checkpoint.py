@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from ..ppo.inference import InferencePolicy
-from .files import CHECKPOINT, CHECKPOINT_META, POLICY, POLICY_META, atomic_write, write_json
+from .files import BEST, CHECKPOINT, CHECKPOINT_META, POLICY, POLICY_META, atomic_write, write_json
 
 FORMAT = 1
 
@@ -70,14 +70,38 @@ def load_checkpoint(job_dir):
     return d["meta"], d["ppo"], _to_numpy(d["env"])
 
 
-def save_policy(job_dir, ppo, meta=None):
-    """Write the mean-action policy (policy.pt + policy.json) atomically; returns its meta."""
+def save_policy(job_dir, ppo, meta=None, name=POLICY, meta_name=POLICY_META):
+    """Write the mean-action policy (policy.pt + policy.json, or other names) atomically;
+    meta_name None: no JSON beside it. Returns its meta."""
     job_dir = pathlib.Path(job_dir)
     pol = InferencePolicy.from_ppo(ppo)
     meta = dict(pol.meta, **(meta or {}))
-    _save_pt(job_dir / POLICY, {"format": FORMAT, "meta": meta, **pol.state_dict()})
-    write_json(job_dir / POLICY_META, dict(meta, format=FORMAT))
+    _save_pt(job_dir / name, {"format": FORMAT, "meta": meta, **pol.state_dict()})
+    if meta_name:
+        write_json(job_dir / meta_name, dict(meta, format=FORMAT))
     return meta
+
+
+def policy_file(job_dir, which="auto"):
+    """(path, 'best' | 'last') of a job's policy to play: 'best' is best.pt (the best one
+    evaluated while training), 'last' policy.pt; 'auto' is best when it exists. Raises
+    FileNotFoundError naming the job and what is missing."""
+    job_dir = pathlib.Path(job_dir)
+    if which not in ("auto", "best", "last"):
+        raise ValueError(f"which policy: {which!r}; choose auto, best or last")
+    best, last = job_dir / BEST, job_dir / POLICY
+    if which in ("auto", "best") and best.exists():
+        return best, "best"
+    if which == "best":
+        raise FileNotFoundError(f"{job_dir}: no {BEST} yet (it is written at the job's first evaluation)")
+    if last.exists():
+        return last, "last"
+    raise FileNotFoundError(f"{job_dir}: no {BEST} or {POLICY} (is this a trained job directory?)")
+
+
+def read_policy_meta(path):
+    """The meta dict stored in a policy file (iteration, samples, sizes, ...)."""
+    return torch.load(path, weights_only=True, map_location="cpu").get("meta", {})
 
 
 def load_policy(path):

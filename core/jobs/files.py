@@ -14,6 +14,12 @@ CHECKPOINT = "checkpoint.pt"
 CHECKPOINT_META = "checkpoint.json"
 POLICY = "policy.pt"
 POLICY_META = "policy.json"
+BEST = "best.pt"
+"""The best policy evaluated while training (policy.pt's format): what Bake uses."""
+BEST_META = "best.json"
+"""best.pt's evaluation record (one line of evals.jsonl)."""
+EVALS = "evals.jsonl"
+"""One line per evaluation made while training (core.jobs.evals)."""
 
 
 def atomic_write(path, write_fn, mode="wb"):

@@ -31,9 +31,10 @@ def append_progress(job_dir, record):
         f.write(line)
 
 
-def read_progress(job_dir):
-    """All complete records (a torn last line from a killed writer is skipped)."""
-    path = pathlib.Path(job_dir) / PROGRESS
+def read_progress(job_dir, name=PROGRESS):
+    """All complete records of a JSON-lines file of the job (progress.jsonl by default; a
+    torn last line from a killed writer is skipped)."""
+    path = pathlib.Path(job_dir) / name
     if not path.exists():
         return []
     out = []

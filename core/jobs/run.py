@@ -40,6 +40,7 @@ from ..sampling import make_sampler
 from . import status as st
 from .budget import Budget
 from .checkpoint import has_checkpoint, load_checkpoint, save_checkpoint, save_policy
+from .evals import EvalLog, clear_evals, truncate_evals
 from .progress import append_progress, clear_progress, truncate_progress
 from .signals import StopFlag
 
@@ -106,7 +107,8 @@ def _check_dims(init_from, meta, sampling):
 
 
 def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
-                 job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None):
+                 job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None,
+                 evaluate=None, eval_interval_s=30.0):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
 
     env_factory: () -> VecEnv (see core.ppo.rollout), or an EnvShards recipe (needed for more
@@ -122,6 +124,9 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     sampler:     SamplerConfig (core.sampling): local or Ray, number of workers; None = local, 1.
     init_from:   optional job directory whose checkpoint's networks start a new job (ignored
                  when resuming: the job's own checkpoint has them by then).
+    evaluate:    optional policy -> metrics (core.evaluate): played after the first iteration,
+                 every eval_interval_s seconds of training and at the end; evals.jsonl and
+                 best.pt (core.jobs.evals). Its time counts as training time: the user waits it.
     """
     job_dir = pathlib.Path(job_dir)
     job_dir.mkdir(parents=True, exist_ok=True)
@@ -151,6 +156,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                 sampling.load_state_dict(env_state)
                 iteration, samples, elapsed = meta["iteration"], meta["samples"], meta["elapsed_s"]
                 truncate_progress(job_dir, iteration)
+                truncate_evals(job_dir, iteration)
                 sampling.reset(seed=None)  # new episodes, the envs' RNG streams continue
             else:
                 if warm is not None:
@@ -158,6 +164,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                     ppo.load_weights(warm[1])
                 iteration, samples, elapsed = 0, 0, 0.0
                 clear_progress(job_dir)
+                clear_evals(job_dir)
                 sampling.reset(seed=ppo_config.seed)
 
             def meta_now():
@@ -168,6 +175,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
 
             if iteration == 0:
                 save_checkpoint(job_dir, ppo, sampling, meta_now())  # so a resume always has a start
+            evals = EvalLog(job_dir, evaluate, eval_interval_s) if evaluate else None
             T = ppo.rollout_length(sampling.num_envs)
             aborted = False
             session_start, base_elapsed = time.monotonic(), elapsed
@@ -195,6 +203,8 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                 append_progress(job_dir, record)
                 save_checkpoint(job_dir, ppo, sampling, meta_now())
                 st.write_status(job_dir, st.RUNNING, iteration=iteration, samples=samples)
+                if evals is not None and not stop() and evals.due(elapsed, budget.reached(iteration, samples, elapsed)):
+                    record["eval"] = evals.run(ppo, iteration, samples, elapsed)
                 if on_iteration is not None:
                     on_iteration(record)
             if aborted:
