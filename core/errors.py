@@ -18,3 +18,8 @@ class MocapFormatError(ValueError):
 
 class NotAHumanoidError(MocapFormatError):
     """A skeleton that parses but cannot be built into a walking humanoid (e.g. a hand rig)."""
+
+
+class JobFileError(MocapFormatError):
+    """A file of a job directory (checkpoint, policy, status, progress, config) that is
+    truncated, empty or not what it should be; the message names the file and the problem."""

@@ -48,8 +48,9 @@ def raw_config(args):
                 raise CommandError(f"{args.config}, line {e.lineno}: not valid JSON ({e.msg})") from None
         base = os.path.dirname(os.path.abspath(args.config))
     elif args.resume and os.path.exists(saved) and not args.clip:
-        with open(saved) as f:
-            raw = json.load(f)
+        from ..jobs.files import read_json
+
+        raw = read_json(saved)  # a damaged one: JobFileError naming it and the line
     elif args.clip:
         raw = {"clip": args.clip}
     else:

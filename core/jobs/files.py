@@ -8,10 +8,16 @@ import os
 import pathlib
 import tempfile
 
+from ..errors import JobFileError
+
 STATUS = "status.json"
 PROGRESS = "progress.jsonl"
 CHECKPOINT = "checkpoint.pt"
 CHECKPOINT_META = "checkpoint.json"
+CHECKPOINT_PREV = "checkpoint.prev.pt"
+"""The checkpoint before the last one: what a resume falls back to when checkpoint.pt is damaged."""
+CHECKPOINT_BAD = "checkpoint.damaged.pt"
+"""A damaged checkpoint.pt set aside by a resume that fell back (kept for inspection)."""
 POLICY = "policy.pt"
 POLICY_META = "policy.json"
 BEST = "best.pt"
@@ -47,9 +53,18 @@ def write_json(path, obj):
 
 
 def read_json(path, default=None):
-    """Parsed JSON of `path`, or `default` when the file does not exist."""
+    """Parsed JSON of `path`, or `default` when the file does not exist; JobFileError naming
+    the file and line when it is empty, cut short or not JSON."""
     try:
-        with open(path) as f:
-            return json.load(f)
+        with open(path, "rb") as f:
+            data = f.read()
     except FileNotFoundError:
         return default
+    if not data.strip():
+        raise JobFileError(path, "the file is empty")
+    try:
+        return json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise JobFileError(path, f"not text (byte {e.start} is not UTF-8)") from None
+    except json.JSONDecodeError as e:
+        raise JobFileError(path, f"not valid JSON ({e.msg}, column {e.colno})", line=e.lineno) from None

@@ -30,6 +30,7 @@ state_dict (core.sampling).
 import dataclasses
 import os
 import pathlib
+import sys
 import time
 import traceback
 
@@ -39,7 +40,7 @@ from ..ppo.trainer import PPO
 from ..sampling import make_sampler
 from . import status as st
 from .budget import Budget
-from .checkpoint import has_checkpoint, load_checkpoint, save_checkpoint, save_policy
+from .checkpoint import has_checkpoint, load_checkpoint, load_for_resume, save_checkpoint, save_policy
 from .evals import EvalLog, clear_evals, truncate_evals
 from .progress import append_progress, clear_progress, truncate_progress
 from .signals import StopFlag
@@ -75,11 +76,12 @@ def _diff(a, b, prefix="", added_ok=False):
 
 
 def _load_compatible(job_dir, cfg_hash, fingerprint):
-    """The checkpoint to resume from (None if there is none yet); ConfigError if it was
+    """(checkpoint to resume from or None if there is none yet, note: None or the line saying
+    that checkpoint.pt was damaged and the previous one is used); ConfigError if it was
     written with other settings, naming the keys that differ."""
     if not has_checkpoint(job_dir):
-        return None
-    saved = load_checkpoint(job_dir)
+        return None, None
+    saved, note = load_for_resume(job_dir)
     meta = saved[0]
     old = meta.get("fingerprint")
     # A setting added to the code since the checkpoint is no difference: the job's loader
@@ -89,7 +91,7 @@ def _load_compatible(job_dir, cfg_hash, fingerprint):
         raise ConfigError(
             f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
             f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
-    return saved
+    return saved, note
 
 
 def _load_warm_start(init_from):
@@ -133,7 +135,9 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     fingerprint = _fingerprint(ppo_config, job_config)
     cfg_hash = config_hash(fingerprint)
     # Refusals come before status.json is touched: a mistaken call leaves the job as it was.
-    saved = _load_compatible(job_dir, cfg_hash, fingerprint) if resume else None
+    saved, note = _load_compatible(job_dir, cfg_hash, fingerprint) if resume else (None, None)
+    if note:  # checkpoint.pt was damaged: say so where the user looks (stderr = worker.log, status.json)
+        print(f"warning: {note}", file=sys.stderr, flush=True)
     if not resume and has_checkpoint(job_dir):
         raise FileExistsError(f"{job_dir} already holds a checkpoint: resume it, or use a new job directory")
     warm, warm_origin = None, None  # the warm start's (meta, ppo state), and where it came from
@@ -146,7 +150,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
     sampling = None  # the Sampler: the environments of all its shards, wherever they run
     with StopFlag() as signal_flag:
         stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set
-        st.write_status(job_dir, st.RUNNING, pid=os.getpid())
+        st.write_status(job_dir, st.RUNNING, pid=os.getpid(), warning=note)
         try:
             sampling = make_sampler(sampler, env_factory, ppo_config)
             ppo = PPO(sampling.obs_dim, sampling.act_dim, ppo_config, log_std=sampling.log_std)

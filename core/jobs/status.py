@@ -11,6 +11,7 @@ import datetime
 import os
 import pathlib
 
+from ..errors import JobFileError
 from .files import STATUS, read_json, write_json
 
 QUEUED, RUNNING, DONE, CANCELLED, FAILED = "queued", "running", "done", "cancelled", "failed"
@@ -23,7 +24,7 @@ def now_iso():
 
 
 def read_status(job_dir):
-    """The parsed status.json, or None when the job has none yet."""
+    """The parsed status.json, or None when the job has none yet (JobFileError when damaged)."""
     return read_json(pathlib.Path(job_dir) / STATUS)
 
 
@@ -36,7 +37,10 @@ def write_status(job_dir, state, **fields):
     if state not in STATES:
         raise ValueError(f"unknown job state {state!r}; one of {STATES}")
     path = pathlib.Path(job_dir) / STATUS
-    status = read_json(path, default={}) or {}
+    try:
+        status = read_json(path, default={}) or {}
+    except JobFileError as e:  # a damaged status.json is replaced, and the replacement says so
+        status = {"warning": f"{e}; rewritten"}
     t = now_iso()
     status.setdefault("created_at", t)
     if state == RUNNING and status.get("state") != RUNNING:
