@@ -489,17 +489,18 @@ def file_key(path):
 
 
 def read_jsonl(path):
-    """The complete JSON lines of a progress file (a line still being written is left out)."""
+    """The complete JSON lines of a progress file (a line still being written is left out, a
+    damaged one skipped: core.jobs.progress.read_progress reads it the same way)."""
     out = []
     try:
-        with open(path) as f:
+        with open(path, errors="replace") as f:
             for line in f:
                 if not line.endswith("\n"):
                     break
                 try:
                     out.append(json.loads(line))
                 except ValueError:
-                    break
+                    continue
     except OSError:
         pass
     return out

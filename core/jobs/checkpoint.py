@@ -99,7 +99,7 @@ def _read_pt(path, what):
     except FileNotFoundError:
         raise JobFileError(path, f"no such {what}") from None
     except Exception as e:  # a torn zip, garbage, a pickle that is not ours: all say "unreadable"
-        problem = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        problem = (str(e).strip().splitlines() or [type(e).__name__])[0].split(". ")[0][:160]
         raise JobFileError(path, f"the {what} is damaged or not one ({size} bytes; {problem})") from None
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         found = d.get("format") if isinstance(d, dict) else type(d).__name__

@@ -32,20 +32,24 @@ def append_progress(job_dir, record):
 
 
 def read_progress(job_dir, name=PROGRESS):
-    """All complete records of a JSON-lines file of the job (progress.jsonl by default; a
-    torn last line from a killed writer is skipped)."""
+    """All complete records of a JSON-lines file of the job (progress.jsonl by default). A
+    torn last line from a killed writer is skipped, and so is a damaged line anywhere (a
+    disk error, a copy cut short): the records after it are still read, and a resume's
+    rewrite of the file (truncate_progress) drops it."""
     path = pathlib.Path(job_dir) / name
     if not path.exists():
         return []
     out = []
-    with open(path) as f:
+    with open(path, errors="replace") as f:
         for line in f:
             if not line.endswith("\n"):
                 break
             try:
-                out.append(json.loads(line))
+                rec = json.loads(line)
             except json.JSONDecodeError:
-                break
+                continue
+            if isinstance(rec, dict) and isinstance(rec.get("iteration"), int):
+                out.append(rec)
     return out
 
 

@@ -222,11 +222,11 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, re
                             stopped_by_signal=signal_flag.signum)
             return TrainResult(final, iteration, samples, elapsed, job_dir)
         except KeyboardInterrupt:
-            st.write_status(job_dir, st.CANCELLED, error="interrupted")
+            st.write_final_status(job_dir, st.CANCELLED, error="interrupted")
             raise
         except BaseException as e:
-            st.write_status(job_dir, st.FAILED, error=f"{type(e).__name__}: {e}",
-                            traceback=traceback.format_exc())
+            st.write_final_status(job_dir, st.FAILED, error=f"{type(e).__name__}: {e}",
+                                  traceback=traceback.format_exc())
             raise
         finally:
             if sampling is not None:

@@ -53,6 +53,16 @@ def write_status(job_dir, state, **fields):
     return status
 
 
+def write_final_status(job_dir, state, **fields):
+    """write_status for a job that is failing: when the folder cannot be written (deleted,
+    renamed, read-only, full) the status is not recorded, and the error that is being
+    raised is the one the user sees, not this one."""
+    try:
+        return write_status(job_dir, state, **fields)
+    except OSError:
+        return None
+
+
 def pid_alive(pid):
     """Whether a process with this pid exists on this machine (for stale `running` states)."""
     if not pid:
