@@ -18,7 +18,7 @@ import pkgutil
 import sys
 
 from .config_util import ConfigError
-from .errors import MocapFormatError
+from .errors import JobBusyError, MocapFormatError
 
 
 class CommandError(Exception):
@@ -50,7 +50,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         status = args._run(args)
-    except (MocapFormatError, CommandError, ConfigError) as e:
+    except (MocapFormatError, CommandError, ConfigError, JobBusyError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

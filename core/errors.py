@@ -23,3 +23,7 @@ class NotAHumanoidError(MocapFormatError):
 class JobFileError(MocapFormatError):
     """A file of a job directory (checkpoint, policy, status, progress, config) that is
     truncated, empty or not what it should be; the message names the file and the problem."""
+
+
+class JobBusyError(RuntimeError):
+    """A job directory that another worker process is training right now."""

@@ -51,6 +51,8 @@ for name in ("numpy", "mujoco", "torch"):
 print("RFC_ENV " + json.dumps(out))
 """
 REQUIRED = ("numpy", "mujoco", "torch")
+MIN_PYTHON = (3, 10)
+"""The engine's dataclasses use `X | None` annotations, evaluated at import from 3.10 on."""
 PINS = {"mujoco": "3.3.7", "torch": "2.13.0", "numpy": "1.26.4"}
 """The versions the engine is tested with (requirements.txt)."""
 RAY_PIN = {"ray": "2.61.0"}
@@ -87,8 +89,13 @@ def check_interpreter(python, timeout=120.0, use_cache=True):
     info = json.loads(line[len("RFC_ENV "):])
     out.update(version=info["version"], modules=info["modules"], errors=info.get("errors", {}))
     out["missing"] = [m for m in REQUIRED if not info["modules"].get(m)]
-    out["ok"] = not out["missing"] and info["version"].startswith("3.")
-    if out["ok"]:
+    version = tuple(int(x) for x in re.findall(r"\d+", info["version"])[:2])
+    out["ok"] = not out["missing"] and version >= MIN_PYTHON
+    if version < MIN_PYTHON:
+        out["message"] = (f"{python} is Python {info['version']}; training needs Python "
+                          f"{'.'.join(map(str, MIN_PYTHON))} or newer (3.11 is tested): set another one in the "
+                          "preferences, or press 'Install training environment'")
+    elif out["ok"]:
         out["message"] = f"{python}: Python {info['version']}, " + ", ".join(
             f"{m} {info['modules'][m]}" for m in REQUIRED)
     else:
@@ -113,6 +120,18 @@ def venv_python(venv_dir):
     if os.name == "nt":
         return os.path.join(venv_dir, "Scripts", "python.exe")
     return os.path.join(venv_dir, "bin", "python")
+
+
+def usable_interpreter(user_path="", installed_venv=None):
+    """The interpreter a new job's worker runs with, checked before anything is made;
+    RuntimeError with one line saying what is wrong (missing, too old, lacking a package)."""
+    python, how = detect_interpreter(user_path, installed_venv=installed_venv)
+    if python is None:
+        raise RuntimeError(how)
+    info = check_interpreter(python)
+    if not info["ok"]:
+        raise RuntimeError(f"the training Python ({how}): {info['message']}")
+    return python
 
 
 def detect_interpreter(user_path="", installed_venv=None, blender_python=None):

@@ -36,13 +36,12 @@ INSTALL = {"state": "idle", "log": "", "message": ""}
 
 
 def training_python(context=None, python=None):
-    """`python` if given, else the interpreter training would use; RuntimeError saying why there is none."""
+    """`python` if given, else the interpreter training would use, checked (jobs.usable_interpreter);
+    RuntimeError saying in one line why there is none."""
     if python:
         return python
-    python, how = interpreter(context)
-    if python is None:
-        raise RuntimeError(how)
-    return python
+    p = get(context)
+    return jobs.usable_interpreter(bpy.path.abspath(p.python_path) if p.python_path else "", installed_venv=venv_dir())
 
 
 def sampler_section(context=None):

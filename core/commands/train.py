@@ -89,8 +89,8 @@ def raw_config(args):
 
 
 def run(args):
-    from ..jobs import run_training
-    from ..training import build_problem_with_repairs, env_shards, job_evaluator, resolve
+    from ..jobs.lock import JobLock
+    from ..training import build_problem_with_repairs, resolve
 
     job = resolve(raw_config(args))
     if args.print_config:
@@ -98,6 +98,15 @@ def run(args):
         return 0
     clip, hum, ref, repairs = build_problem_with_repairs(job)  # every input checked before the job dir is touched
     os.makedirs(args.job_dir, exist_ok=True)
+    with JobLock(args.job_dir):  # a second worker on this job stops here, before it writes anything
+        return _train(args, job, hum, ref, repairs)
+
+
+def _train(args, job, hum, ref, repairs):
+    """Write the job's files and train (the job is locked, see run)."""
+    from ..jobs import run_training
+    from ..training import env_shards, job_evaluator
+
     write_job_files(args.job_dir, job, hum, ref, repairs)
     if repairs and not args.quiet:
         joints = sorted({r.joint for r in repairs})

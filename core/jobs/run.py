@@ -42,6 +42,7 @@ from . import status as st
 from .budget import Budget
 from .checkpoint import has_checkpoint, load_checkpoint, load_for_resume, save_checkpoint, save_policy
 from .evals import EvalLog, clear_evals, truncate_evals
+from .lock import JobLock
 from .progress import append_progress, clear_progress, truncate_progress
 from .signals import StopFlag
 
@@ -108,7 +109,15 @@ def _check_dims(init_from, meta, sampling):
                           f"this job's env has {sampling.obs_dim} and {sampling.act_dim}")
 
 
-def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
+def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, *args, **kwargs):
+    """Train in `job_dir` (see _run_training for the arguments), one worker at a time: while
+    another process trains the job, JobBusyError before anything is touched (lock.py)."""
+    pathlib.Path(job_dir).mkdir(parents=True, exist_ok=True)
+    with JobLock(job_dir):
+        return _run_training(env_factory, ppo_config, budget, job_dir, *args, **kwargs)
+
+
+def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
                  job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None,
                  evaluate=None, eval_interval_s=30.0):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
