@@ -107,8 +107,14 @@ def test_policy_fps_zero_is_a_config_error_not_a_division_by_zero():
         from_dict(core.envs.config.EnvConfig, {"policy_fps": 0}, "env")
 
 
-JOB_SECTIONS = {"env": "EnvConfig", "reward": "RewardConfig", "ppo": "PPOConfig", "budget": "Budget",
-                "humanoid": "HumanoidConfig", "sampler": "SamplerConfig", "repair": "RepairConfig"}
+def job_sections():
+    """{section: config class name} of a training job config: every dataclass-typed field of
+    core.training.Job (a section added later is swept too), plus reward and ppo (built from presets)."""
+    from core.training import Job
+
+    hints = typing.get_type_hints(Job)
+    found = {f.name: hints[f.name].__name__ for f in dataclasses.fields(Job) if dataclasses.is_dataclass(hints[f.name])}
+    return {**found, "reward": "RewardConfig", "ppo": "PPOConfig"}
 
 
 def test_bad_settings_in_a_job_config_end_in_one_error_line_and_write_nothing(tmp_path, capsys):
@@ -116,7 +122,9 @@ def test_bad_settings_in_a_job_config_end_in_one_error_line_and_write_nothing(tm
     numeric setting of every section, NaN / negative / a string."""
     by_name = {c.__name__: c for c in config_classes()}
     runs = 0
-    for section, cls_name in JOB_SECTIONS.items():
+    sections = job_sections()
+    assert {"env", "budget", "humanoid", "sampler", "repair"} <= set(sections)
+    for section, cls_name in sections.items():
         cls = by_name[cls_name]
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
