@@ -28,7 +28,10 @@ class Range:
 
     def describe(self, integer=False):
         fmt = (lambda x: f"{int(x):d}") if integer else (lambda x: f"{x:g}")
-        return f"{'an integer' if integer else 'a number'} {'>' if self.lo_open else '>='} {fmt(self.lo)} and <= {fmt(self.hi)}"
+        kind = "an integer" if integer else "a number"
+        if self.lo_open and self.lo == 0:
+            return f"a positive {kind.split()[-1]} (> 0), at most {fmt(self.hi)}"
+        return f"{kind} {'>' if self.lo_open else '>='} {fmt(self.lo)} and <= {fmt(self.hi)}"
 
 
 DEFAULT = Range()

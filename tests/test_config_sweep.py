@@ -103,7 +103,7 @@ def test_every_numeric_setting_refuses_bad_values_with_a_message_naming_it(cls, 
 
 
 def test_policy_fps_zero_is_a_config_error_not_a_division_by_zero():
-    with pytest.raises(ConfigError, match=r"env.policy_fps: 0 is out of range; allowed: a number > 0"):
+    with pytest.raises(ConfigError, match=r"env.policy_fps: 0 is out of range; allowed: a positive number \(> 0\), at most 10000"):
         from_dict(core.envs.config.EnvConfig, {"policy_fps": 0}, "env")
 
 

@@ -65,7 +65,18 @@ def _bad_runs(rot, fps, max_speed, max_gap):
     """[(start, stop)] frames to replace for one joint's local rotations rot (frames, 3, 3)."""
     runs, g, t, n = [], 0, 1, rot.shape[0]
     max_gap_frames = max(1, int(round(max_gap * fps)))
+    # The frame-by-frame walk below is slow in Python (a 10-minute clip at 120 Hz: a minute),
+    # and almost every step is a good step from the previous frame: find those at once and
+    # jump over each run of them (the walk would advance one frame at a time through it).
+    steps = np.arccos(np.clip((np.einsum("kba,kba->k", rot[:-1], rot[1:]) - 1.0) / 2.0, -1.0, 1.0))
+    fast = np.flatnonzero(steps > max_speed / fps + 1e-9) + 1  # frames reached by a too-fast step
     while t < n:
+        if t == g + 1:
+            k = np.searchsorted(fast, t)
+            nxt = int(fast[k]) if k < len(fast) else n
+            if nxt > t:
+                g, t = nxt - 1, nxt
+                continue
         if _step_angles(rot[t:t + 1], rot[g])[0] <= max_speed * (t - g) / fps + 1e-9:
             if t - g > 1:
                 runs.append((g + 1, t))
