@@ -64,16 +64,19 @@ def _continuous(sols):
     """Pick per frame the solution closest to the previous pick: sols (S, F, k) -> (F, k).
 
     The distances between every pair of solutions of consecutive frames are computed at
-    once; only the chain of choices is a Python loop (over plain floats).
+    once; only the chain of choices is a Python loop (over plain ints).
     """
     n_sol, frames = sols.shape[:2]
     if n_sol == 1:
         return sols[0].copy()
     dist = np.abs(_wrap(sols[:, None, 1:] - sols[None, :, :-1])).sum(axis=-1)  # (S now, S before, F-1)
-    dist = np.moveaxis(dist, 2, 0)  # (F-1, S now, S before)
+    # best[t][c]: the closest solution at frame t+1 to solution c at frame t (the first of
+    # equals, as min() picks); the chain is then a table lookup per frame (a 10-minute clip
+    # took 15 s when each frame compared its solutions in Python)
+    best = np.moveaxis(dist.argmin(axis=0), 1, 0).tolist()  # (F-1, S before)
     pick, choice = [0], 0
-    for row in dist.tolist():
-        choice = min(range(n_sol), key=lambda i: row[i][choice])
+    for row in best:
+        choice = row[choice]
         pick.append(choice)
     return sols[np.array(pick), np.arange(frames)]
 
