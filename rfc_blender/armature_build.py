@@ -127,10 +127,12 @@ def build_armature(context, clip, name=None, frame_start=1, set_scene=True):
 
 
 def import_mocap(context, filepath, asf=None, up_axis="auto", units="auto", fps=None,
-                 frame_start=1, set_scene=True):
-    """Read a .bvh or .amc (+ .asf) with core and build its armature; returns the object.
+                 frame_start=1, set_scene=True, scale=1.0, target_height=0.0):
+    """Read a .bvh or .amc (+ .asf) with core and build its armature; returns (object, clip).
 
-    Raises MocapFormatError (file, line, problem) before anything is created.
+    scale / target_height (metres, 0: off): as core.mocap.load. Raises MocapFormatError
+    (file, line, problem) before anything is created.
     """
-    clip = mocap.load(filepath, asf=asf or None, up_axis=up_axis, units=units, fps=fps)
-    return build_armature(context, clip, frame_start=frame_start, set_scene=set_scene)
+    clip = mocap.load(filepath, asf=asf or None, up_axis=up_axis, units=units, fps=fps, scale=scale,
+                      target_height=target_height or None)
+    return build_armature(context, clip, frame_start=frame_start, set_scene=set_scene), clip

@@ -112,6 +112,8 @@ def parser():
     s.add_argument("--asf", default="")
     s.add_argument("--fps", type=float, default=None, help="frame rate of an AMC (default 120)")
     s.add_argument("--no-mannequin", action="store_true", help="no collision-shape meshes on the bones")
+    s.add_argument("--scale", type=float, default=1.0, help="the figure this many times larger (a file not to scale)")
+    s.add_argument("--target-height", type=float, default=0.0, help="scale the figure to this height in metres")
     s = sub.add_parser("train", help="train RFC on an armature's motion (blocking)")
     s.add_argument("--minutes", type=float, default=10.0)
     s.add_argument("--mode", choices=("implicit", "explicit", "off"), default="implicit")
@@ -191,7 +193,46 @@ def parser():
     s.add_argument("--python", default="")
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
+    _check_numbers(p)
     return p
+
+
+def _arg_limits():
+    """{flag's dest: core.config_limits.Range}; other number flags get config_limits.DEFAULT."""
+    from core.config_limits import AT_LEAST_1, SEED, THREADS, Range
+
+    positive = Range(0.0, 1e7, lo_open=True)
+    return {"minutes": positive, "seconds": positive, "fps": Range(0.0, 10000.0, lo_open=True), "seed": SEED,
+            "threads": THREADS, "workers": Range(0, 1024), "ray_workers": Range(0, 4096), "iterations": Range(0, 1e9),
+            "newtons_per_metre": positive, "frames": Range(1, 1000), "count": Range(1, 100000),
+            "spacing": Range(0.0, 1e4, lo_open=True), "scale": Range(0.001, 1000.0), "target_height": Range(0.0, 100.0)}
+
+
+def _check_numbers(p):
+    """Every int/float flag of every command is range-checked (core.config_limits), so NaN,
+    inf, a negative count or a word is a bad command line naming the flag and what is allowed."""
+    _use_source_tree()
+    from core.config_limits import DEFAULT
+
+    limits = _arg_limits()
+    for sub in p._subparsers._group_actions[0].choices.values():
+        for action in sub._actions:
+            if action.type in (int, float):
+                action.type = _bounded(action.type, limits.get(action.dest, DEFAULT))
+
+
+def _bounded(kind, rng):
+    """An argparse type: `kind` (int or float) within `rng`."""
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {rng.describe(kind is int)}, got {text!r}") from None
+        if not rng.allows(value):
+            raise argparse.ArgumentTypeError(f"{text} is out of range; allowed: {rng.describe(kind is int)}")
+        return value
+    parse.__name__ = kind.__name__
+    return parse
 
 
 def demo_commands(args):
@@ -255,7 +296,8 @@ def run_command(session, args):
         session.armature = None
     elif args.command == "import":
         path = os.path.abspath(args.file)
-        kwargs = {"filepath": path, "mannequin": not args.no_mannequin}
+        kwargs = {"filepath": path, "mannequin": not args.no_mannequin, "scale": args.scale,
+                  "target_height": args.target_height}
         try:
             if path.lower().endswith(".amc"):
                 kwargs["asf"] = os.path.abspath(args.asf) if args.asf else ""
@@ -477,12 +519,16 @@ def _training_settings(prefs, args):
     return _python(args)
 
 
-def setup():
-    """Import the add-on from this source tree and register it unless an installed copy already is."""
+def _use_source_tree():
     if sys.path and os.path.abspath(sys.path[0] or ".") == HERE:
         sys.path.pop(0)  # run as a script: its own folder must not shadow packages with its module names
     if ROOT not in sys.path:
         sys.path.insert(0, ROOT)
+
+
+def setup():
+    """Import the add-on from this source tree and register it unless an installed copy already is."""
+    _use_source_tree()
     import bpy
     import rfc_blender
 

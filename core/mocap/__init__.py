@@ -12,9 +12,10 @@ from .asf import parse_asf
 from .bvh import parse_bvh
 from .clip import Clip, Joint, Motion, Skeleton
 from .clipfile import load_clip, save_clip
-from .convert import UNITS_M, to_metres_z_up
+from .convert import UNITS_M, figure_height_m, rescaled, scale_note, to_metres_z_up
 
-__all__ = ["load", "save_clip", "load_clip", "Clip", "Joint", "Motion", "Skeleton", "MocapFormatError", "UNITS_M", "find_asf"]
+__all__ = ["load", "save_clip", "load_clip", "Clip", "Joint", "Motion", "Skeleton", "MocapFormatError", "UNITS_M", "find_asf",
+           "figure_height_m", "scale_note"]
 
 
 def find_asf(amc_path):
@@ -27,13 +28,16 @@ def find_asf(amc_path):
     return None
 
 
-def load(path, asf=None, up_axis="auto", units="auto", fps=None):
+def load(path, asf=None, up_axis="auto", units="auto", fps=None, scale=1.0, target_height=None):
     """Read a clip from a .bvh, an .amc with its .asf skeleton, or an .npz written by save_clip.
 
     up_axis: 'auto' (detected from the posed skeleton), 'y' or 'z'.
     units: 'auto' (BVH: detected from the skeleton's height; ASF: its declared :units),
         one of UNITS_M ('m', 'dm', 'cm', 'mm', 'inch', 'cmu') or metres per file unit.
     fps: frame rate of an AMC (they do not store it; CMU's are 120 Hz). Ignored for BVH.
+    scale: the figure this many times larger than its units make it (BVH, AMC);
+    target_height: or scaled to this height in metres (wins over scale). See
+        convert.scale_note for a figure whose height is not a person's.
     An AMC can be played on the skeleton of another subject with the same bone set.
     Raises MocapFormatError (file, line, problem) for anything it cannot read.
     """
@@ -46,7 +50,7 @@ def load(path, asf=None, up_axis="auto", units="auto", fps=None):
     if ext == ".bvh":
         skeleton, motion, file_fps = parse_bvh(path)
         raw = Clip(skeleton, motion, file_fps, path)
-        return to_metres_z_up(raw, up_axis, units)
+        return rescaled(raw, to_metres_z_up(raw, up_axis, units), scale, target_height)
     if ext == ".amc":
         asf = asf or find_asf(path)
         if asf is None:
@@ -56,7 +60,8 @@ def load(path, asf=None, up_axis="auto", units="auto", fps=None):
         skel = parse_asf(asf)
         motion, amc_fps = parse_amc(path, skel, fps or CMU_FPS)
         raw = Clip(skel.skeleton, motion, amc_fps, path)
-        return to_metres_z_up(raw, "y" if up_axis == "auto" else up_axis, skel.metres_per_unit if units == "auto" else units)
+        clip = to_metres_z_up(raw, "y" if up_axis == "auto" else up_axis, skel.metres_per_unit if units == "auto" else units)
+        return rescaled(raw, clip, scale, target_height)
     if ext == ".npz":  # a clip exported by the Blender add-on (core.mocap.clipfile); already metres, z up
         return load_clip(path)
     if ext == ".asf":

@@ -15,6 +15,9 @@ UNITS_M = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "cmu": 
 """Metres per unit. 'cmu' is the CMU/Acclaim unit (1/0.45 inch) that cgspeed's BVH files keep;
 'dm' is MakeHuman's unit."""
 TYPICAL_HEIGHT_M = 1.7
+HUMAN_HEIGHT_M = (1.0, 2.3)
+"""Figure heights (metres, posed, median over frames) that pass without a note: a child to a
+tall adult; outside it the file is likely not to scale (a Mixamo export at twice the size)."""
 UP_TO_Z = {
     "z": np.eye(3),
     # Y up, Z forward -> Z up, -Y forward (Blender's and MuJoCo's front view looks along +Y).
@@ -81,6 +84,32 @@ def detect_units(clip, up_axis):
     if not height > 0:
         raise MocapFormatError(clip.source, "the skeleton has no height: all joints lie at one level")
     return min(UNITS_M, key=lambda u: abs(np.log(height * UNITS_M[u] / TYPICAL_HEIGHT_M)))
+
+
+def figure_height_m(clip):
+    """Height (metres) of the posed figure of a clip already in metres, z up (median over frames)."""
+    return float(_extent(clip)[2])
+
+
+def scale_note(clip):
+    """None, or one line saying the figure's height is not a person's and how to import it to scale."""
+    h = figure_height_m(clip)
+    lo, hi = HUMAN_HEIGHT_M
+    if lo <= h <= hi:
+        return None
+    return (f"{clip.source}: the figure is {h:.2f} m tall in {clip.units} (people are {lo:g}-{hi:g} m); if the "
+            f"file is not to scale, import it with Scale {TYPICAL_HEIGHT_M / h:.3g} or a Target Height")
+
+
+def rescaled(raw, clip, scale=1.0, target_height=None):
+    """`clip` (raw converted by to_metres_z_up) made `scale` times larger, or `target_height`
+    metres tall (which wins); the same clip when neither asks for a change."""
+    if target_height is not None and not target_height > 0 or not scale > 0:
+        raise ValueError(f"scale and target_height must be positive, got {scale} and {target_height}")
+    factor = target_height / figure_height_m(clip) if target_height else scale
+    if factor == 1.0:
+        return clip
+    return to_metres_z_up(raw, clip.up_axis, clip.scale * factor)
 
 
 def to_metres_z_up(clip, up_axis="auto", units="auto"):

@@ -46,24 +46,32 @@ class _ImportMocap(ImportHelper):
                                         "(off: one key per clip frame whatever the scene's rate)")
     mannequin: BoolProperty(name="Mannequin", default=True,
                             description="Add the simulated humanoid's collision shapes as meshes on the bones")
+    # As Blender's own BVH importer's Scale: for files not to scale (a figure 3.9 m tall)
+    scale: FloatProperty(name="Scale", default=1.0, min=0.001, max=1000.0,
+                         description="Make the figure this many times larger than its units give")
+    target_height: FloatProperty(name="Target Height", default=0.0, min=0.0, max=100.0, unit="LENGTH",
+                                 description="Scale the figure to this height (0: off; wins over Scale)")
 
     def execute(self, context):
         kwargs = self.as_keywords(ignore=("filter_glob", "filepath", "mannequin"))
         try:
-            obj = armature_build.import_mocap(context, self.filepath, **kwargs)
-        except MocapFormatError as err:
+            obj, clip = armature_build.import_mocap(context, self.filepath, **kwargs)
+        except (MocapFormatError, ValueError) as err:
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
         start, end = obj.animation_data.action.frame_range
         asf = kwargs.get("asf") or (mocap.find_asf(self.filepath) if self.filepath.lower().endswith(".amc") else "")
+        rescaled = self.scale != 1.0 or self.target_height > 0
         obj[armature_build.IMPORT_PROP] = json.dumps({
-            "asf": os.path.abspath(asf) if asf else "", "up_axis": self.up_axis, "units": self.units,
+            "asf": os.path.abspath(asf) if asf else "", "up_axis": self.up_axis,
+            "units": clip.scale if rescaled else self.units,  # metres per file unit: training reads it the same
             "fps": kwargs.get("fps"), "frame_start": self.frame_start, "action": obj.animation_data.action.name})
+        note = mocap.scale_note(clip)
+        if note:  # imported as the file says, and said so
+            self.report({"WARNING"}, note)
         extra = ""
         if self.mannequin:
             try:
-                clip = mocap.load(self.filepath, asf=kwargs.get("asf") or None, up_axis=self.up_axis,
-                                  units=self.units, fps=kwargs.get("fps"))
                 extra = f", mannequin of {len(add_mannequin(context, obj, clip))} bodies"
             except (RuntimeError, ValueError, OSError) as err:  # the armature stays; say why there is no body
                 self.report({"WARNING"}, f"No mannequin: {err}")
@@ -104,7 +112,7 @@ class RFC_OT_import_amc(bpy.types.Operator, _ImportMocap):
             found = mocap.find_asf(self.filepath) if self.filepath.lower().endswith(".amc") else None
             text = f"Will use {os.path.basename(found)}" if found else "No ASF found beside the AMC"
             layout.label(text=text, icon="INFO")
-        for name in ("fps", "up_axis", "units", "frame_start", "set_scene", "mannequin"):
+        for name in ("fps", "up_axis", "units", "scale", "target_height", "frame_start", "set_scene", "mannequin"):
             layout.prop(self, name)
 
 
