@@ -1,7 +1,27 @@
 """Scene settings of the RFC sidebar (`scene.rfc`): what to train and how to bake."""
+import math
+
 import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
+
+# Every number a user can type has hard limits (tests/blender/check_faults.py sets each
+# to NaN, inf and 1e300 and expects a finite value within them back).
+MAXFRAME = 1048574
+"""Blender's own frame limit (MAXFRAME)."""
+MAX_MINUTES = 100000.0
+"""A training budget of ~70 days: beyond it a number is a typing slip."""
+
+def _finite(self, context):
+    """Blender keeps a NaN typed into (or set from Python on) a float property, past its
+    min/max: put such a value back to the property's default."""
+    for prop in self.bl_rna.properties:
+        if prop.type != "FLOAT" or prop.is_readonly:
+            continue
+        value = getattr(self, prop.identifier)
+        if not all(math.isfinite(v) for v in (value if prop.array_length else [value])):
+            setattr(self, prop.identifier, prop.default_array if prop.array_length else prop.default)
+
 
 MODES = (
     ("implicit", "RFC-Implicit", "A 6-D residual wrench on the root (the paper's default for long motions)"),
@@ -59,40 +79,40 @@ class RFCSettings(bpy.types.PropertyGroup):
     motion_source: EnumProperty(name="Motion", items=SOURCES, default="ARMATURE")
     use_custom_range: BoolProperty(name="Custom Frame Range", default=False,
                                    description="Train on a part of the action (off: all its keys)")
-    frame_start: IntProperty(name="Start", default=1)
-    frame_end: IntProperty(name="End", default=250)
+    frame_start: IntProperty(name="Start", default=1, min=-MAXFRAME, max=MAXFRAME)
+    frame_end: IntProperty(name="End", default=250, min=-MAXFRAME, max=MAXFRAME)
     mode: EnumProperty(name="Residual Forces", items=MODES, default="implicit")
     explicit_bodies: StringProperty(name="Bodies", default="",
                                     description="Comma-separated bone names that get explicit forces "
                                                 "(empty: the pelvis and both feet)")
     preset: EnumProperty(name="Quality", items=PRESETS, default="fast")
-    minutes: FloatProperty(name="Budget (min)", default=10.0, min=0.1, soft_max=600.0,
+    minutes: FloatProperty(update=_finite, name="Budget (min)", default=10.0, min=0.1, max=MAX_MINUTES, soft_max=600.0,
                            description="Minutes of training (across resumes)")
     active_job: StringProperty(name="Job", default="", description="The job the panel shows in detail")
     bake_target: EnumProperty(name="Bake Onto", items=TARGETS, default="COPY")
     bake_arrows: BoolProperty(name="Force Arrows", default=True,
                               description="Add one keyed arrow per residual force")
-    newtons_per_metre: FloatProperty(name="Newtons per Metre", default=200.0, min=1.0,
+    newtons_per_metre: FloatProperty(update=_finite, name="Newtons per Metre", default=200.0, min=1.0, max=1e6,
                                      description="Arrow length: this many newtons make a 1 m arrow")
     # Motion synthesis (dual policy)
     synth_source: EnumProperty(name="Learn From", items=SYNTH_SOURCES, default="ACTIONS")
     synth_actions: CollectionProperty(type=RFCActionItem, name="Actions")
     synth_folder: StringProperty(name="Folder", subtype="DIR_PATH", default="",
                                  description="Folder of motion files of one skeleton")
-    synth_minutes: FloatProperty(name="Budget (min)", default=60.0, min=0.1, soft_max=1440.0,
+    synth_minutes: FloatProperty(update=_finite, name="Budget (min)", default=60.0, min=0.1, max=MAX_MINUTES, soft_max=1440.0,
                                  description="Minutes of training, both stages together (a fifth for the kinematic "
                                              "policy)")
-    synth_seconds: FloatProperty(name="Length (s)", default=20.0, min=0.1, soft_max=600.0,
+    synth_seconds: FloatProperty(update=_finite, name="Length (s)", default=20.0, min=0.1, max=86400.0, soft_max=600.0,
                                  description="Seconds of new motion to synthesize and bake")
-    synth_seed: IntProperty(name="Seed", default=0, min=0, description="Different seeds give different motion")
-    crowd_count: IntProperty(name="Characters", default=10, min=1, soft_max=200)
+    synth_seed: IntProperty(name="Seed", default=0, min=0, max=2**31 - 1, description="Different seeds give different motion")
+    crowd_count: IntProperty(name="Characters", default=10, min=1, max=10000, soft_max=200)
     crowd_layout: EnumProperty(name="Layout", items=LAYOUTS, default="grid")
-    crowd_spacing: FloatProperty(name="Spacing (m)", default=2.0, min=0.1, description="Distance between characters "
+    crowd_spacing: FloatProperty(update=_finite, name="Spacing (m)", default=2.0, min=0.1, max=1000.0, description="Distance between characters "
                                  "(the minimum, for Scatter)")
-    crowd_area: FloatVectorProperty(name="Area (m)", size=2, default=(20.0, 20.0), min=0.1,
+    crowd_area: FloatVectorProperty(update=_finite, name="Area (m)", size=2, default=(20.0, 20.0), min=0.1, max=10000.0,
                                     description="Width and depth of the scatter area")
     crowd_facing: EnumProperty(name="Facing", items=FACINGS, default="random")
-    crowd_facing_deg: FloatProperty(name="Direction (deg)", default=0.0,
+    crowd_facing_deg: FloatProperty(update=_finite, name="Direction (deg)", default=0.0, min=-360.0, max=360.0,
                                     description="Start direction about Z (0 = the rig's own facing)")
     crowd_arrows: BoolProperty(name="Force Arrows", default=False,
                                description="Residual-force arrows for every character")

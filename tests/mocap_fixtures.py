@@ -175,3 +175,23 @@ def load_shared(rel, asf=None):
             asf_path = mocap(asf) if asf else None
         _CACHE[key] = load(path, asf=asf_path)
     return _CACHE[key]
+
+
+def scaled_bvh(text, k):
+    """BVH text with every OFFSET and every root position k times larger (rotations kept): the
+    same motion, exported at another scale (a Mixamo file at twice the usual size)."""
+    lines, out, in_motion, n_channels_root = text.splitlines(), [], False, None
+    for line in lines:
+        words = line.split()
+        if words[:1] == ["OFFSET"]:
+            line = line[: len(line) - len(line.lstrip())] + "OFFSET " + " ".join(f"{k * float(w):.6f}" for w in words[1:])
+        elif words[:1] == ["CHANNELS"] and n_channels_root is None:
+            n_channels_root = [w.endswith("position") for w in words[2:]]
+        elif words[:1] == ["MOTION"]:
+            in_motion = True
+        elif in_motion and words and words[0][0] in "-0123456789." and not line.startswith("Frame"):
+            vals = [float(w) for w in words]
+            vals = [k * v if i < len(n_channels_root) and n_channels_root[i] else v for i, v in enumerate(vals)]
+            line = " ".join(f"{v:.6f}" for v in vals)
+        out.append(line)
+    return "\n".join(out) + "\n"

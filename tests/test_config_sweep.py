@@ -143,3 +143,36 @@ def test_bad_settings_in_a_job_config_end_in_one_error_line_and_write_nothing(tm
                 assert not job_dir.exists(), "a refused config must leave nothing behind"
                 runs += 1
     record("bad value of a job config setting (CLI)", runs=runs, survived=runs)
+
+
+def batch_number_flags():
+    """(command, flag, int | float) of every number flag of every batch.py command."""
+    from rfc_blender import batch
+
+    p = batch.parser()
+    out = []
+    for name, sub in p._subparsers._group_actions[0].choices.items():
+        for action in sub._actions:
+            if getattr(action.type, "__name__", "") in ("int", "float") and action.option_strings:
+                out.append((name, action.option_strings[0], action.type.__name__))
+    return p, out
+
+
+def test_every_number_flag_of_batch_py_refuses_bad_values_naming_the_flag(capsys):
+    p, flags = batch_number_flags()
+    assert len(flags) >= 25 and ("bake-crowd", "--count", "int") in flags and ("import", "--scale", "float") in flags
+    needs = {"bake-crowd": ["--count", "3"]}  # a required flag of its own
+    runs = 0
+    for command, flag, kind in flags:
+        for bad in ("nan", "inf", "-inf", "1e300", "-1", "x", "1.5" if kind == "int" else "1,5"):
+            base = [command, *(needs.get(command, []) if flag != "--count" else [])]
+            try:
+                p.parse_args(base + [flag, bad])
+            except SystemExit as e:
+                assert e.code == 2
+                err = capsys.readouterr().err.strip().splitlines()[-1]
+                assert f"argument {flag}" in err and ("allowed" in err or "expected" in err), err
+                runs += 1
+            else:
+                pytest.fail(f"batch.py {command} {flag} {bad} was accepted")
+    record("bad value of a batch.py number flag", runs=runs, survived=runs)

@@ -8,6 +8,7 @@ from bpy_extras.io_utils import ImportHelper
 
 from .. import armature_build, mannequin, prefs
 from ..engine import MocapFormatError, mocap
+from ..props import MAXFRAME
 
 _UP_AXES = (
     ("auto", "Auto", "Detect the up axis from the skeleton"),
@@ -40,7 +41,8 @@ class _ImportMocap(ImportHelper):
     up_axis: EnumProperty(name="Up Axis", items=_UP_AXES, default="auto")
     units: EnumProperty(name="Units", items=_UNITS, default="auto",
                         description="Length unit of the file; the armature is built in metres")
-    frame_start: IntProperty(name="Start Frame", default=1, description="Scene frame of the clip's first frame")
+    frame_start: IntProperty(name="Start Frame", default=1, min=-MAXFRAME, max=MAXFRAME,
+                             description="Scene frame of the clip's first frame")
     set_scene: BoolProperty(name="Set Scene Frame Rate and Range", default=True,
                             description="Make the scene's fps and frame range those of the clip "
                                         "(off: one key per clip frame whatever the scene's rate)")

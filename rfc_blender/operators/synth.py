@@ -49,7 +49,7 @@ class RFC_OT_synth_remove_action(bpy.types.Operator):
     bl_idname = "rfc.synth_remove_action"
     bl_label = "Remove Action"
 
-    index: IntProperty(default=0, options={"SKIP_SAVE"})
+    index: IntProperty(default=0, min=0, max=1000000, options={"SKIP_SAVE"})
 
     def execute(self, context):
         s = context.scene.rfc
@@ -65,7 +65,7 @@ class RFC_OT_train_synth(bpy.types.Operator):
     bl_idname = "rfc.train_synth"
     bl_label = "Train Motion Synthesizer"
 
-    iterations: IntProperty(default=0, min=0, options={"HIDDEN", "SKIP_SAVE"},
+    iterations: IntProperty(default=0, min=0, max=10**9, options={"HIDDEN", "SKIP_SAVE"},
                             description="Budget in iterations per stage instead of minutes (tests, batch)")
     overrides: StringProperty(default="", options={"HIDDEN", "SKIP_SAVE"},
                               description="JSON {kinematic: {...}, control: {...}} merged into the job (tests)")

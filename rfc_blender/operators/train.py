@@ -22,7 +22,7 @@ class RFC_OT_train(bpy.types.Operator):
     bl_idname = "rfc.train"
     bl_label = "Train RFC"
 
-    iterations: IntProperty(default=0, min=0, options={"HIDDEN", "SKIP_SAVE"},
+    iterations: IntProperty(default=0, min=0, max=10**9, options={"HIDDEN", "SKIP_SAVE"},
                             description="Budget in PPO iterations instead of minutes (tests, batch)")
     overrides: StringProperty(default="", options={"HIDDEN", "SKIP_SAVE"},
                               description="JSON of job-config settings merged on top (tests, batch)")
