@@ -63,6 +63,7 @@ def armature_to_clip(obj, action=None, frame_start=None, frame_end=None, scene=N
         tails = np.array([np.array(b.tail_local) for b in bones])
         posed, matrix_world = _evaluate(obj, scene, [obj.pose.bones.find(n) for n in names],
                                         range(int(frame_start), int(frame_end) + 1))
+        _check_finite(obj, posed, names, int(frame_start))
     finally:
         scene.frame_set(current_frame)
         if previous is not None:
@@ -70,6 +71,20 @@ def armature_to_clip(obj, action=None, frame_start=None, frame_end=None, scene=N
     fps = scene.render.fps / scene.render.fps_base
     source = obj.get("rfc_source", "") or f"blender:{obj.name}"
     return rig_math.clip_from_pose(names, parents, rest, posed, fps, matrix_world, tails, source)
+
+
+def _check_finite(obj, posed, names, frame_start):
+    """ValueError naming the bone, the frame and the F-curve when a key (a broken F-curve, a
+    script's NaN) made a pose matrix NaN or infinite: it would reach the simulator as NaN."""
+    bad = ~np.isfinite(posed).all(axis=(2, 3))  # (F, J)
+    if not bad.any():
+        return
+    k, j = map(int, np.argwhere(bad)[0])
+    curves = [f"{fc.data_path}[{fc.array_index}]" for fc in anim_compat.object_fcurves(obj)
+              if f'"{names[j]}"' in fc.data_path and any(not np.isfinite(v) for kp in fc.keyframe_points for v in kp.co)]
+    where = f"; its F-curve {', '.join(curves)} has a NaN or infinite key" if curves else ""
+    raise ValueError(f"'{obj.name}': bone '{names[j]}' is NaN or infinite at frame {frame_start + k} "
+                     f"({int(bad.sum())} bone-frames in all){where}: fix or delete those keys")
 
 
 def _evaluate(obj, scene, order, frames):

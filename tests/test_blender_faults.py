@@ -45,3 +45,7 @@ def test_every_number_property_of_the_add_on_stays_finite_in_its_limits(tmp_path
     assert 3.5 < h < 4.3
     assert abs(out["height_half"] - h / 2) < 0.02 * h and abs(out["height_target"] - 1.7) < 0.1
     record("NaN / inf / 1e300 typed into an add-on number field", runs=out["checked"], lost=None)
+    nan = out["nan_export"]
+    assert f"bone '{nan['bone']}' is NaN or infinite at frame" in nan["message"] and "F-curve" in nan["message"], nan
+    assert "\n" not in nan["message"].strip() and nan["jobs"] == [], "one line, and no job made"
+    record("NaN key in an exported Blender action (broken F-curve)", survived=1, lost=None)

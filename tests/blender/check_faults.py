@@ -6,6 +6,7 @@ usage: python check_faults.py WORKDIR BIG_BVH
 """
 import math
 import os
+import sys
 
 import common
 
@@ -77,7 +78,28 @@ def main(workdir, big_bvh):
     assert bpy.ops.rfc.import_bvh(filepath=big_bvh, mannequin=False, target_height=1.7) == {"FINISHED"}
     out["height_target"] = height(bpy.context.object, bpy)
     out["import_units"] = bpy.context.object.get("rfc_import", "")
+    out["nan_export"] = nan_in_an_action(bpy, workdir)
     common.result(**out)
+
+
+def nan_in_an_action(bpy, workdir):
+    """A NaN key on a bone's rotation F-curve: Train RFC refuses in one line, no job is made."""
+    from rfc_blender import anim_compat, prefs
+
+    obj = bpy.context.object
+    bone = obj.pose.bones[1].name
+    fc = next(f for f in anim_compat.object_fcurves(obj) if f'"{bone}"' in f.data_path and "rotation" in f.data_path)
+    fc.keyframe_points[3].co = (fc.keyframe_points[3].co[0], float("nan"))
+    prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
+    prefs.FALLBACK.python_path = sys.executable
+    bpy.context.scene.rfc.armature = obj
+    try:
+        bpy.ops.rfc.train(iterations=1)
+        message = ""
+    except RuntimeError as err:  # the operator's ERROR report
+        message = str(err)
+    jobs_dir = prefs.FALLBACK.jobs_dir
+    return {"message": message, "jobs": os.listdir(jobs_dir) if os.path.isdir(jobs_dir) else [], "bone": bone}
 
 
 if __name__ == "__main__":
