@@ -72,7 +72,7 @@ def _convert(tp, value, where, rng=DEFAULT):
         # bool is an int in Python, but `"epochs": true` is a mistake, not 1
         numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
         if not numeric or (tp is int and not isinstance(value, int)):
-            raise ConfigError(f"{where}: expected {rng.describe(tp is int)}, got {value!r}")
+            raise ConfigError(f"{where}: expected {tp.__name__} ({rng.describe(tp is int)}), got {value!r}")
         if not rng.allows(value):
             raise ConfigError(f"{where}: {value!r} is out of range; allowed: {rng.describe(tp is int)}")
         return float(value) if tp is float else value
