@@ -30,9 +30,10 @@ def load_result(job_dir, path=None):
 
 
 def ensure_result(job_dir, python):
-    """Run `python -m core evaluate` when result.npz is missing or older than policy.pt."""
+    """Run `python -m core evaluate` when result.npz is missing or older than the policy it
+    plays (its default: best.pt, the best evaluated so far, also while the job still runs)."""
     if jobs.result_is_stale(job_dir):
-        if not os.path.exists(os.path.join(job_dir, "policy.pt")):
+        if jobs.policy_file(job_dir) is None:
             raise RuntimeError(f"{os.path.basename(job_dir)} has no trained policy yet")
         if not python:
             raise RuntimeError("no training Python to evaluate the policy with (see the add-on's preferences)")

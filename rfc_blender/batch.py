@@ -37,11 +37,13 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
                                          synthesis in parallel worker processes (--workers, default
                                          --threads), or as Ray tasks over a cluster (--ray-address);
                                          prints progress and the crowd's figures
+    report [--job-dir DIR]               the evaluated quality of the baked policy: success, MPJPE (world and
+                                         root-relative), residual force, foot skating, ground penetration
     save OUT.blend                       save the file
     demo [--minutes M] [--out DIR] [--synthetic]
-                                         the whole pipeline on the paper's ballet clip (CMU 05_06 from
-                                         ../shared/mocap), or on a generated walk where that is absent:
-                                         import, train, bake, preview, save DIR/demo.blend
+                                         the whole pipeline on the paper's ballet clip (CMU 05_06, shipped in
+                                         examples/), or on a generated walk (--synthetic, or without examples/):
+                                         import, train, bake, preview, save DIR/demo.blend, report
 
 A crowd, headless:
     blender -b -P rfc_blender/batch.py -- import walk_001.bvh + train-synth --folder bandai/ --minutes 60 \\
@@ -182,12 +184,14 @@ def parser():
     s.add_argument("--ray-address", default="", help="synthesize the characters as Ray tasks on this cluster "
                                                      "(auto, HOST:6379, ray://HOST:10001)")
     s.add_argument("--python", default="")
+    s = sub.add_parser("report", help="print the quality of the job's evaluated policy (metrics.json)")
+    s.add_argument("--job-dir", default="")
     s = sub.add_parser("save", help="save the .blend")
     s.add_argument("file")
     s = sub.add_parser("demo", help="import -> train -> bake -> preview -> save on a demo clip")
     s.add_argument("--minutes", type=float, default=3.0)
     s.add_argument("--out", default="demo_out")
-    s.add_argument("--synthetic", action="store_true", help="use the generated walk even when ../shared exists")
+    s.add_argument("--synthetic", action="store_true", help="use the generated walk instead of examples/05_06.amc")
     s.add_argument("--python", default="")
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
@@ -212,7 +216,7 @@ def demo_commands(args):
     train += ["--tiny"] if args.tiny else []
     train += ["--python", args.python] if args.python else []
     imp = ["import", clip] + (["--asf", asf] if asf else [])
-    return [imp, train, ["bake"], ["preview", "--out", out], ["save", os.path.join(out, "demo.blend")]]
+    return [imp, train, ["bake"], ["preview", "--out", out], ["save", os.path.join(out, "demo.blend")], ["report"]]
 
 
 class Session:
@@ -222,6 +226,7 @@ class Session:
         self.armature = None
         self.job = None
         self.baked = None
+        self.pictures = []
 
 
 def _python(args):
@@ -330,8 +335,20 @@ def run_command(session, args):
         strip = preview.filmstrip(context, job_dir, os.path.join(out, "filmstrip.png"), count=args.frames,
                                   size=(w, h), reference=reference)
         print(f"[rfc] wrote {strip}", flush=True)
+        session.pictures = [strip, curve]
     elif args.command in ("train-synth", "bake-synth", "bake-crowd"):
         _synth_command(session, args)
+    elif args.command == "report":
+        from rfc_blender import quality
+
+        job_dir = _job_dir(session, args)
+        metrics = bake.job_metrics(job_dir)
+        if metrics is None:
+            raise BatchError("no metrics.json: run `bake` first")
+        for line in quality.report(metrics):
+            print(f"[rfc] {line}", flush=True)
+        for path in session.pictures:
+            print(f"[rfc] see {path}", flush=True)
     elif args.command == "save":
         path = os.path.abspath(args.file)
         os.makedirs(os.path.dirname(path), exist_ok=True)

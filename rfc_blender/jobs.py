@@ -7,6 +7,7 @@ A job is a folder (the only thing Blender and the worker share, see core/jobs):
     worker.log      the worker's stdout + stderr (the message when it dies before status.json)
     worker.pid      the pid the add-on launched (status.json has it only once the worker runs)
     status.json, progress.jsonl, checkpoint.pt, policy.pt, result.npz   (written by core)
+    evals.jsonl, best.pt, best.json   (core: the periodic evaluations and the best policy so far)
 
 The worker is `python -m core train job.json --job-dir DIR` run by the configured
 interpreter, with no shell, cwd and PYTHONPATH at the folder that holds `core/` (the
@@ -22,13 +23,17 @@ import subprocess
 import sys
 import time
 
-from . import plot
+from . import plot, png, quality
 
 ENGINE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 """The folder holding `core/` and `rfc_blender/`: the extension's root (or the source tree)."""
 
 JOB_CONFIG, META, LOG, PIDFILE = "job.json", "blender.json", "worker.log", "worker.pid"
 CURVE_PNG = "learning_curve.png"
+EVALS, BEST_POLICY = "evals.jsonl", "best.pt"
+POLICY_FILES = (BEST_POLICY, "policy.pt", "checkpoint.pt")
+"""What `core evaluate` plays, first found first: the best evaluated policy, the final one,
+the latest checkpoint of a job still running (its default, and so what Bake bakes)."""
 STARTING, RUNNING, DONE, CANCELLED, FAILED = "starting", "running", "done", "cancelled", "failed"
 FINAL = (DONE, CANCELLED, FAILED)
 
@@ -288,12 +293,22 @@ def evaluate(job_dir, python, timeout=600):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def policy_file(job_dir):
+    """The policy file `core evaluate` would play (see POLICY_FILES), or None."""
+    return next((p for p in (os.path.join(job_dir, f) for f in POLICY_FILES) if os.path.exists(p)), None)
+
+
 def result_is_stale(job_dir):
-    """True when result.npz is missing or older than policy.pt."""
-    result, policy = os.path.join(job_dir, "result.npz"), os.path.join(job_dir, "policy.pt")
+    """True when result.npz is missing or older than the policy evaluate would play now.
+
+    While a job runs, a new best.pt (or, before the first evaluation, a new checkpoint)
+    makes the result stale; the final policy.pt written after best.pt does not, since
+    evaluate keeps playing the best one.
+    """
+    result, policy = os.path.join(job_dir, "result.npz"), policy_file(job_dir)
     if not os.path.exists(result):
         return True
-    return os.path.exists(policy) and os.path.getmtime(policy) > os.path.getmtime(result)
+    return policy is not None and os.path.getmtime(policy) > os.path.getmtime(result)
 
 
 # ---------------------------------------------------------------------------- polling
@@ -353,8 +368,8 @@ class JobInfo:
         self.meta = _read_json(os.path.join(self.job_dir, META)) or {}
         self.config = _read_json(os.path.join(self.job_dir, JOB_CONFIG)) or {}
         self.state, self.message, self.pid = STARTING, "", None
-        self.records = []
-        self._progress_key = None
+        self.records, self.evals = [], []
+        self._progress_key = self._evals_key = None
         self.curve_version = 0
         self.refresh()
 
@@ -391,12 +406,28 @@ class JobInfo:
         return os.path.exists(os.path.join(self.job_dir, "policy.pt"))
 
     @property
+    def can_bake(self):
+        """Whether Bake Physics has a policy to play: the best so far, the final one, or a
+        checkpoint, so a job is usable while it still runs."""
+        return policy_file(self.job_dir) is not None
+
+    @property
     def can_resume(self):
         return self.state in (CANCELLED, FAILED) and os.path.exists(os.path.join(self.job_dir, "checkpoint.pt"))
 
+    @property
+    def latest_eval(self):
+        """The newest record of evals.jsonl ({} before the first evaluation)."""
+        return self.evals[-1] if self.evals else {}
+
+    @property
+    def best_eval(self):
+        """The record of the best evaluation so far (the last one flagged best; best.pt is its policy)."""
+        return quality.best_of(self.evals)
+
     def refresh(self):
         """Re-read status.json and new progress lines; returns True when something changed."""
-        before = (self.state, self.message, len(self.records))
+        before = (self.state, self.message, len(self.records), len(self.evals))
         status = _read_json(os.path.join(self.job_dir, "status.json"))
         launched = None
         try:
@@ -430,34 +461,51 @@ class JobInfo:
                 self.state = state if state in FINAL else FAILED
                 if launched and self.pid != launched and pid_alive(launched, self.job_dir):
                     self.state, self.message = STARTING, "resuming..."  # a resume that has not written status yet
-        return before != (self.state, self.message, len(self.records))
+        return before != (self.state, self.message, len(self.records), len(self.evals))
 
     def relaunch(self, python, threads=1):
         """Start the worker again with --resume (Resume Training)."""
         return launch(self.job_dir, python, resume=True, threads=threads)
 
     def _read_progress(self):
-        path = os.path.join(self.job_dir, "progress.jsonl")
-        key = file_key(path)
-        if key is None:
-            self.records, self._progress_key = [], None
-            return
-        if key == self._progress_key:
-            return
-        self._progress_key = key
-        self.records = read_jsonl(path)
-        self.curve_version += 1
+        changed = False
+        for name, attr, key_attr in (("progress.jsonl", "records", "_progress_key"), (EVALS, "evals", "_evals_key")):
+            path = os.path.join(self.job_dir, name)
+            key = file_key(path)
+            if key != getattr(self, key_attr):
+                setattr(self, key_attr, key)
+                setattr(self, attr, read_jsonl(path) if key is not None else [])
+                changed = True
+        if changed:
+            self.curve_version += 1
 
     def curve_points(self):
         """(samples, imitation return) of the iterations that had finished episodes."""
         pts = [(r.get("samples") or 0, r.get("imitation_return")) for r in self.records]
         return [(s, v) for s, v in pts if v is not None]
 
-    def write_curve_png(self, width=320, height=160):
-        """Draw the learning curve into job_dir/learning_curve.png; returns its path."""
-        path = os.path.join(self.job_dir, CURVE_PNG)
-        plot.write_png(path, plot.curve_image(self.curve_points(), width, height))
-        return path
+    def curve_args(self):
+        """Keyword arguments of plot.curve_image: the return and the evaluations' MPJPE against
+        training minutes (samples for records without wall_s), the minutes budget as the x range."""
+        recs = [r for r in self.records if r.get("imitation_return") is not None]
+        minutes = all(r.get("wall_s") is not None for r in recs + self.evals)
+        x = (lambda r: r["wall_s"] / 60.0) if minutes else (lambda r: r.get("samples") or 0)
+        best = self.best_eval
+        evals = [(x(e), e.get("mpjpe_mm"), bool(e.get("success")), e is best) for e in self.evals]
+        args = {"points": [(x(r), r["imitation_return"]) for r in recs], "evals": evals}
+        if minutes:
+            args.update(x_label="TRAINING TIME (MIN)", x_kind="minutes", x_max=self.budget.get("minutes"))
+        return args
+
+    def curve_pixels(self, scale=1):
+        """The learning curve as RGBA pixels at PANEL_SIZE times scale."""
+        w, h = plot.PANEL_SIZE
+        return plot.curve_image(width=w * scale, height=h * scale, scale=scale, **self.curve_args())
+
+    def write_curve_png(self, scale=2):
+        """Draw the learning curve into job_dir/learning_curve.png (2x: a file to open and read at
+        leisure; the panel draws its own 1x pixels); returns its path."""
+        return png.write_png(os.path.join(self.job_dir, CURVE_PNG), self.curve_pixels(scale))
 
     def summary_line(self):
         rec = self.last
@@ -466,6 +514,8 @@ class JobInfo:
             bits.append(f"it {rec.get('iteration')}, {rec.get('samples'):,} samples")
             if rec.get("imitation_return") is not None:
                 bits.append(f"return {rec['imitation_return']:.2f}")
+        if self.evals:
+            bits.append(quality.short(self.latest_eval))
         eta = self.eta_s
         if eta is not None and self.state == RUNNING:
             bits.append(f"ETA {format_seconds(eta)}")
@@ -515,9 +565,8 @@ def open_job(job_dir):
     return JobInfo(job_dir)
 
 
-def format_seconds(s):
-    s = int(round(s or 0))
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+format_seconds = quality.clock
+"""Seconds as M:SS or H:MM:SS (ETA, training time)."""
 
 
 def scan(jobs_root):

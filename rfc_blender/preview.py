@@ -12,7 +12,7 @@ import tempfile
 import bpy
 import numpy as np
 
-from . import bake, jobs, plot
+from . import bake, jobs, png
 
 REFERENCE_COLOR = (0.35, 0.55, 0.9, 1.0)
 TILT = 0.25
@@ -133,13 +133,13 @@ def filmstrip(context, job_dir, out_png, count=5, size=(240, 320), reference=Non
             bpy.data.objects[name].hide_render = False
     strip = np.concatenate(tiles, axis=1)
     strip[:, [t * size[0] for t in range(1, len(tiles))]] = (20, 20, 20, 255)
-    plot.write_png(out_png, strip)
+    png.write_png(out_png, strip)
     return out_png
 
 
 def curve_png(job_dir, out_png=None):
-    """The job's learning curve as a PNG (default: job_dir/learning_curve.png)."""
-    info = jobs.JobInfo(job_dir)
+    """The job's learning curve as a 2x PNG (default: job_dir/learning_curve.png)."""
+    info = jobs.open_job(job_dir)
     path = out_png or os.path.join(job_dir, jobs.CURVE_PNG)
-    plot.write_png(path, plot.curve_image(info.curve_points(), 480, 240))
+    png.write_png(path, info.curve_pixels(2))
     return path

@@ -162,6 +162,12 @@ class SynthJobInfo(jobs.JobInfo):
         return [(r.get("samples") or 0, r.get("imitation_return")) for r in self.stage_records[CONTROL]
                 if r.get("imitation_return") is not None]
 
+    def curve_args(self):
+        """plot.curve_image's arguments: the running stage's curve against its own count (no evaluations)."""
+        if self.stage == KINEMATIC:
+            return {"points": self.curve_points(), "x_label": "TRAINING WINDOWS", "y_label": "CVAE LOSS"}
+        return {"points": self.curve_points(), "x_label": "SAMPLES", "y_label": "RETURN"}
+
     def summary_line(self):
         rec = self.last
         bits = [self.state]

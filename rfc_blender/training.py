@@ -31,28 +31,33 @@ def curve_previews():
 
 
 def curve_icon(info):
-    """icon_id of the job's learning curve, re-read from its PNG whenever the curve changed.
+    """icon_id of the job's learning curve, redrawn whenever the curve changed.
 
-    A preview collection cannot reload a key, so each version of the curve gets a new key
-    (and a new icon id, which makes the panel redraw it); the previous one is released.
+    The preview gets the 1x pixels themselves (plot.PANEL_SIZE, drawn 1:1 by the panel)
+    rather than the 2x PNG beside the job, which a preview would shrink through a
+    thumbnail and blur the digits. A preview collection cannot reload a key, so each
+    version of the curve gets a new key (and a new icon id, which makes the panel redraw
+    it); the previous one is released.
     """
-    png = os.path.join(info.job_dir, jobs.CURVE_PNG)
-    if not os.path.exists(png):
-        return 0
+    from . import png
+
     pcoll = curve_previews()
     key = f"{info.job_dir}|{info.curve_version}"
     if key not in pcoll:
         for old in [k for k in pcoll.keys() if k.startswith(info.job_dir + "|")]:
             del pcoll[old]
-        pcoll.load(key, png, "IMAGE", force_reload=True)
+        pixels = info.curve_pixels(1)
+        preview = pcoll.new(key)
+        preview.image_size = (pixels.shape[1], pixels.shape[0])
+        preview.image_pixels_float.foreach_set(png.to_blender_pixels(pixels))
     return pcoll[key].icon_id
 
 
 def curve_image(info):
-    """The learning curve as an image datablock 'RFC Curve <job>' (for the Image Editor)."""
-    from . import plot
+    """The learning curve at 2x as an image datablock 'RFC Curve <job>' (for the Image Editor)."""
+    from . import png
 
-    pixels = plot.curve_image(info.curve_points())
+    pixels = info.curve_pixels(2)
     h, w = pixels.shape[:2]
     name = f"RFC Curve {info.name}"
     img = bpy.data.images.get(name)
@@ -60,7 +65,7 @@ def curve_image(info):
         if img is not None:
             bpy.data.images.remove(img)
         img = bpy.data.images.new(name, w, h, alpha=True)
-    img.pixels.foreach_set(plot.to_blender_pixels(pixels))
+    img.pixels.foreach_set(png.to_blender_pixels(pixels))
     img.update()
     return img
 

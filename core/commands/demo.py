@@ -1,7 +1,8 @@
 """`python -m core demo [--minutes M] [--out DIR] [--synthetic]`: the engine end to end.
 
-Loads the paper's ballet clip (CMU 05_06 on subject 08's skeleton) from ../shared/mocap,
-or, when that is absent, a synthetic walk that it writes itself; builds the 38-DoF
+Loads the paper's ballet clip (CMU 05_06 on subject 08's skeleton) shipped in the
+repository's `examples/`, or, when that is absent (the extension zip does not ship it) or
+with --synthetic, a walk that it writes itself; builds the 38-DoF
 humanoid, turns the clip into its 30 Hz reference and replays it kinematically in MuJoCo
 (printing how exactly it matches the parser), then trains an RFC-Implicit policy for a
 few minutes in DIR/job, evaluates it and prints the metrics.
@@ -12,29 +13,35 @@ import subprocess
 import sys
 import time
 
-from ..cli import default_mocap_dir
 from ..mocap import load
 from ..mocap.synthetic import write_walk_bvh
 
 POLICY_HZ = 30
+EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "examples")
+"""The repository's examples/ folder (beside core/): the demo clip, CMU 05_06 with subject 08's ASF."""
+DEMO_AMC, DEMO_ASF = "05_06.amc", "08.asf"
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("demo", help="clip -> humanoid -> reference -> a few minutes of training -> metrics")
-    p.add_argument("--synthetic", action="store_true", help="use the synthetic walk even when ../shared/mocap exists")
+    p.add_argument("--synthetic", action="store_true", help="use the synthetic walk instead of examples/05_06.amc")
     p.add_argument("--minutes", type=float, default=3.0, help="training budget (default 3)")
     p.add_argument("--out", default="demo_out", help="output folder (default demo_out)")
 
 
-def demo_clip(out, synthetic=False):
-    """(clip file, asf or None, description)."""
-    root = None if synthetic else default_mocap_dir()
-    if root:
-        amc, asf = os.path.join(root, "cmu", "amc", "05_06.amc"), os.path.join(root, "cmu", "asf", "08.asf")
-        if os.path.isfile(amc) and os.path.isfile(asf):
-            return amc, asf, "CMU 05_06 (ballet) on subject 08's skeleton, as in the RFC paper"
+def demo_clip(out, synthetic=False, examples=EXAMPLES):
+    """(clip file, asf or None, description): examples/05_06.amc on 08.asf, else a generated walk.
+
+    The clip comes from the repository, never from ../shared, so a fresh clone trains on
+    the same real ballet clip everywhere; the walk is for a tree without examples/ (the
+    installed extension) and for tests (synthetic=True).
+    """
+    amc, asf = os.path.join(examples, DEMO_AMC), os.path.join(examples, DEMO_ASF)
+    if not synthetic and os.path.isfile(amc) and os.path.isfile(asf):
+        return amc, asf, "CMU 05_06 (ballet) on subject 08's skeleton, as in the RFC paper (examples/)"
     path = write_walk_bvh(os.path.join(out, "synthetic_walk.bvh"), frames=240)
-    return path, None, "synthetic walk (../shared/mocap not found)"
+    why = "--synthetic" if synthetic else f"{os.path.join(examples, DEMO_AMC)} not found"
+    return path, None, f"synthetic walk ({why})"
 
 
 def run(args):

@@ -179,7 +179,7 @@ class RFC_OT_show_curve(_JobOperator, bpy.types.Operator):
 
 
 class RFC_OT_bake(_JobOperator, bpy.types.Operator):
-    """Bake the simulated motion of a trained job as a new action, with residual-force arrows"""
+    """Bake the motion simulated by the job's best policy so far (also while it trains) as a new action, with force arrows"""
 
     bl_idname = "rfc.bake"
     bl_label = "Bake Physics"
@@ -205,6 +205,9 @@ class RFC_OT_bake(_JobOperator, bpy.types.Operator):
             bake.show_forces(s.show_forces)
         metrics = bake.job_metrics(info.job_dir) or {}
         extra = f", MPJPE {metrics['mpjpe_mm']:.0f} mm" if "mpjpe_mm" in metrics else ""
+        if metrics.get("policy"):  # evaluate says which policy it played: the best so far, or the last
+            extra += f", the {metrics['policy']} policy" + (
+                f" of iteration {metrics['iteration']}" if metrics.get("iteration") is not None else "")
         self.report({"INFO"}, f"Baked {info.name} onto {dest.name} ({action.name}){extra}")
         return {"FINISHED"}
 

@@ -72,6 +72,22 @@ class VIEW3D_PT_rfc_train(bpy.types.Panel):
         layout.prop(s, "preset")
         layout.prop(s, "minutes")
         layout.operator(RFC_OT_train.bl_idname, icon="PLAY")
+        _draw_quality(layout, s)
+
+
+def _draw_quality(layout, s):
+    """The selected RFC job's latest evaluated quality and its best so far (from evals.jsonl),
+    under Train RFC: what tells a user, while it trains, whether it is good enough to stop."""
+    from .. import quality, training
+
+    info = training.JOBS.get(s.active_job)
+    if info is None or info.kind != "rfc":
+        return
+    box = layout.box()
+    box.label(text=f"{info.name}: {info.state}", icon=_STATE_ICONS.get(info.state, "QUESTION"))
+    col = box.column(align=True)
+    for text, icon in quality.readout(info.evals):
+        col.label(text=text, icon=icon)
 
 
 class VIEW3D_PT_rfc_synth(bpy.types.Panel):
@@ -176,13 +192,15 @@ class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
             if info.kind == "synth":
                 if info.has_policy:
                     _draw_synth_bake(box, s, info)
-            elif info.has_policy:
+            elif info.can_bake:
                 col = box.column()
                 col.use_property_split = True
                 col.prop(s, "bake_target")
                 col.prop(s, "bake_arrows")
                 col.prop(s, "newtons_per_metre")
-                col.operator("rfc.bake", icon="REC").job_dir = info.job_dir
+                best = info.best_eval
+                text = f"Bake Physics (best: {best['mpjpe_mm']:.0f} mm)" if best.get("mpjpe_mm") is not None else None
+                col.operator("rfc.bake", icon="REC", text=text or "Bake Physics").job_dir = info.job_dir
         layout.prop(s, "show_forces", icon="FORCE_FORCE")
 
 
