@@ -31,9 +31,10 @@ ENGINE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 JOB_CONFIG, META, LOG, PIDFILE = "job.json", "blender.json", "worker.log", "worker.pid"
 CURVE_PNG = "learning_curve.png"
 EVALS, BEST_POLICY = "evals.jsonl", "best.pt"
-POLICY_FILES = (BEST_POLICY, "policy.pt", "checkpoint.pt")
-"""What `core evaluate` plays, first found first: the best evaluated policy, the final one,
-the latest checkpoint of a job still running (its default, and so what Bake bakes)."""
+POLICY_FILES = (BEST_POLICY, "policy.pt")
+"""What `core evaluate` plays by default (and so Bake), first found first: the best evaluated
+policy (written from a job's first iteration on), else the final one (a job trained before
+jobs evaluated themselves)."""
 STARTING, RUNNING, DONE, CANCELLED, FAILED = "starting", "running", "done", "cancelled", "failed"
 FINAL = (DONE, CANCELLED, FAILED)
 
@@ -301,9 +302,8 @@ def policy_file(job_dir):
 def result_is_stale(job_dir):
     """True when result.npz is missing or older than the policy evaluate would play now.
 
-    While a job runs, a new best.pt (or, before the first evaluation, a new checkpoint)
-    makes the result stale; the final policy.pt written after best.pt does not, since
-    evaluate keeps playing the best one.
+    While a job runs, a new best.pt makes the result stale; the final policy.pt written
+    after best.pt does not, since evaluate keeps playing the best one.
     """
     result, policy = os.path.join(job_dir, "result.npz"), policy_file(job_dir)
     if not os.path.exists(result):
@@ -407,8 +407,8 @@ class JobInfo:
 
     @property
     def can_bake(self):
-        """Whether Bake Physics has a policy to play: the best so far, the final one, or a
-        checkpoint, so a job is usable while it still runs."""
+        """Whether Bake Physics has a policy to play: the best so far (also while the job
+        runs: a user may stop it once it is good enough) or the final one."""
         return policy_file(self.job_dir) is not None
 
     @property
@@ -488,13 +488,17 @@ class JobInfo:
         """Keyword arguments of plot.curve_image: the return and the evaluations' MPJPE against
         training minutes (samples for records without wall_s), the minutes budget as the x range."""
         recs = [r for r in self.records if r.get("imitation_return") is not None]
-        minutes = all(r.get("wall_s") is not None for r in recs + self.evals)
-        x = (lambda r: r["wall_s"] / 60.0) if minutes else (lambda r: r.get("samples") or 0)
+        timed = all(r.get("wall_s") is not None for r in recs + self.evals)
+        budget_s = 60.0 * (self.budget.get("minutes") or 0.0)
+        span_s = max([budget_s] + [r["wall_s"] for r in recs + self.evals if timed])
+        unit = 60.0 if span_s >= 120 else 1.0  # under two minutes (tests, short jobs), seconds read better
+        x = (lambda r: r["wall_s"] / unit) if timed else (lambda r: r.get("samples") or 0)
         best = self.best_eval
         evals = [(x(e), e.get("mpjpe_mm"), bool(e.get("success")), e is best) for e in self.evals]
         args = {"points": [(x(r), r["imitation_return"]) for r in recs], "evals": evals}
-        if minutes:
-            args.update(x_label="TRAINING TIME (MIN)", x_kind="minutes", x_max=self.budget.get("minutes"))
+        if timed:
+            args.update(x_label=f"TRAINING TIME ({'MIN' if unit == 60 else 'S'})", x_kind="time",
+                         x_max=budget_s / unit or None)
         return args
 
     def curve_pixels(self, scale=1):

@@ -1,6 +1,6 @@
 """The learning curve as pixels (numpy, no bpy, no matplotlib), with axes a user can read.
 
-    img = curve_image(points, evals=evals, x_label="TRAINING TIME (MIN)", x_kind="minutes")
+    img = curve_image(points, evals=evals, x_label="TRAINING TIME (MIN)", x_kind="time")
 
 Left axis: the curve (imitation return per episode, blue); bottom axis: training time or
 samples; right axis (when there are evaluations): the world MPJPE of each evaluation of
@@ -43,12 +43,13 @@ def _trim(text):
 
 
 def tick_label(v, kind="plain"):
-    """Text of a tick value: 'count' as 50K / 1.5M (samples), otherwise at most 2 decimals."""
+    """Text of a tick value (a multiple of a nice_step): 'count' as 50K / 1.5M (samples),
+    otherwise with the decimals it has (0.025 stays 0.025, never rounded to a wrong 0.03)."""
     if kind == "count" and abs(v) >= 1e6:
-        return _trim(f"{v / 1e6:.2f}") + "M"
+        return _trim(f"{v / 1e6:.3f}") + "M"
     if kind == "count" and abs(v) >= 1e3:
-        return _trim(f"{v / 1e3:.1f}") + "K"
-    return _trim(f"{v:.2f}")
+        return _trim(f"{v / 1e3:.3f}") + "K"
+    return _trim(f"{v:.4f}")
 
 
 class Chart:
@@ -167,8 +168,8 @@ def curve_image(points, width=PANEL_SIZE[0], height=PANEL_SIZE[1], evals=(), x_l
     """RGBA uint8 (height, width, 4), row 0 at the top.
 
     points: (x, y) of the curve (y None = no value that iteration). evals: (x, mpjpe_mm,
-    success, best) per evaluation, best True for the one to highlight. x_kind 'count' labels
-    ticks 50K / 1.5M, 'minutes' plainly; x_max: the axis reaches at least this (the budget).
+    success, best) per evaluation, best True for the one to highlight. x_kind "count" labels
+    ticks 50K / 1.5M, other kinds ("time") plainly; x_max: the axis reaches at least this (the budget).
     """
     s = scale
     img = np.empty((height, width, 4), np.uint8)

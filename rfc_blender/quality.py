@@ -22,11 +22,15 @@ def clock(seconds):
 
 
 def outcome(rec):
-    """'success' or 'fell at frame F of N' (what the user first wants to know)."""
+    """'success', 'fell at frame F' or 'off the motion from frame F' (more than 0.3 m of mean
+    joint error: core.evaluate's success), what a user first wants to know."""
     if rec.get("success"):
         return "success"
-    fall = rec.get("fall_frame")
-    return f"fell at frame {fall} of {rec.get('frames', '?')}" if fall is not None else "failed"
+    if rec.get("fall_frame") is not None:
+        return f"fell at frame {rec['fall_frame']}"
+    if rec.get("off_track_frame") is not None:
+        return f"off the motion from frame {rec['off_track_frame']}"
+    return "no success"
 
 
 def body_weight_pct(rec):
@@ -91,7 +95,7 @@ def report(metrics):
     """The figures of a metrics.json as printed lines (the end of `make demo`, batch `report`)."""
     which = ""
     if metrics.get("policy"):  # which policy evaluate played (core evaluate --policy best|last)
-        it = metrics.get("iteration")
+        it = metrics.get("policy_iteration")
         which = f" (the {metrics['policy']} policy" + (f", iteration {it})" if it is not None else ")")
     lines = [f"result:          {outcome(metrics)}{which}", f"MPJPE:           {mpjpe_figures(metrics)}",
              f"residual force:  {force_figures(metrics)}"]

@@ -13,7 +13,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from core.rotations import axis_angle_matrix, matrix_to_quat, quat_to_matrix  # noqa: E402
-from rfc_blender import bake_math, jobs, plot  # noqa: E402
+from rfc_blender import bake_math, jobs, plot, png  # noqa: E402
 from test_blender_rig_math import _blender_fk, _random_rotation  # noqa: E402
 
 
@@ -58,7 +58,7 @@ def test_arrow_keys_point_along_the_force_and_hide_when_small():
 def test_curve_png_is_a_valid_image(tmp_path):
     img = plot.curve_image([(0, 1.0), (100, 3.0), (200, None), (300, 2.0)], 64, 32)
     assert img.shape == (32, 64, 4) and (img == plot.LINE).all(axis=-1).sum() > 30
-    path = plot.write_png(tmp_path / "c.png", img)
+    path = png.write_png(tmp_path / "c.png", img)
     data = open(path, "rb").read()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and int.from_bytes(data[16:20], "big") == 64
     idat = data[data.index(b"IDAT") + 4:data.index(b"IEND") - 8]

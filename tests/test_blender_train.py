@@ -15,7 +15,7 @@ def test_train_cancel_resume_done(tmp_path):
     (first,), (second,) = out["preview_keys"]  # a new preview per curve version, the old one released
     assert first != second
     assert out["evaluating_after_done"] and out["result_after_wait"], "the poller evaluates a finished job"
-    assert out["fraction_done"] == 1.0 and out["curve_image"] == [320, 160]
+    assert out["fraction_done"] == 1.0 and out["curve_image"] == [512, 320], "the 2x curve"
     assert out["rescanned"] == [[True, "done"]]
     assert "lacks the module 'torch'" in out["bare_message"]
     assert out["from_file_clip"].endswith("walk.bvh") and "motion.npz" not in out["from_file_files"]

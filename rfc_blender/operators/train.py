@@ -207,7 +207,7 @@ class RFC_OT_bake(_JobOperator, bpy.types.Operator):
         extra = f", MPJPE {metrics['mpjpe_mm']:.0f} mm" if "mpjpe_mm" in metrics else ""
         if metrics.get("policy"):  # evaluate says which policy it played: the best so far, or the last
             extra += f", the {metrics['policy']} policy" + (
-                f" of iteration {metrics['iteration']}" if metrics.get("iteration") is not None else "")
+                f" of iteration {metrics['policy_iteration']}" if metrics.get("policy_iteration") is not None else "")
         self.report({"INFO"}, f"Baked {info.name} onto {dest.name} ({action.name}){extra}")
         return {"FINISHED"}
 

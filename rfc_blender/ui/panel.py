@@ -3,6 +3,7 @@ import os
 
 import bpy
 
+from .. import plot
 from ..armature_build import SOURCE_PROP
 from ..operators.import_mocap import RFC_OT_import_amc, RFC_OT_import_bvh
 
@@ -186,8 +187,8 @@ class VIEW3D_PT_rfc_jobs(bpy.types.Panel):
             if not active:
                 continue
             icon = training.curve_icon(info)
-            if icon:
-                box.template_icon(icon_value=icon, scale=8.0)
+            if icon:  # a UI unit is 20 px at resolution scale 1: the curve's pixels drawn 1:1
+                box.template_icon(icon_value=icon, scale=plot.PANEL_SIZE[0] / 20)
             box.operator("rfc.show_curve", icon="IMAGE_DATA").job_dir = info.job_dir
             if info.kind == "synth":
                 if info.has_policy:

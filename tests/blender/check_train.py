@@ -26,22 +26,6 @@ def poll_until(training, info, cond, timeout=120):
         time.sleep(0.2)
 
 
-class StubLayout:
-    """Stands in for a UILayout in background mode (panels never draw there): records calls."""
-
-    def __init__(self, calls):
-        self.calls = calls
-
-    def __getattr__(self, name):
-        def call(*args, **kwargs):
-            self.calls.append((name, kwargs.get("text", "")))
-            return StubLayout(self.calls)
-        return call
-
-    def __setattr__(self, name, value):
-        object.__setattr__(self, name, value)
-
-
 def draw_panels(bpy, prefs, training):
     """Run the sidebar panels' and the preferences' draw() with jobs in every state."""
     from types import SimpleNamespace
@@ -53,8 +37,8 @@ def draw_panels(bpy, prefs, training):
     for job in training.sorted_jobs():
         ctx.scene.rfc.active_job = job.job_dir
         for cls in (panel.VIEW3D_PT_rfc_import, panel.VIEW3D_PT_rfc_train, panel.VIEW3D_PT_rfc_jobs):
-            cls.draw(SimpleNamespace(layout=StubLayout(calls)), ctx)
-    prefs.RFCPreferences.draw(SimpleNamespace(layout=StubLayout(calls)), ctx)
+            cls.draw(SimpleNamespace(layout=common.StubLayout(calls)), ctx)
+    prefs.RFCPreferences.draw(SimpleNamespace(layout=common.StubLayout(calls)), ctx)
     return sorted({name for name, _ in calls})
 
 

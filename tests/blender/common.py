@@ -48,6 +48,23 @@ def result(**values):
     print(RESULT_TAG + json.dumps(values), flush=True)
 
 
+class StubLayout:
+    """Stands in for a UILayout in background mode (panels never draw there): records
+    (method, text) of every call, e.g. ('label', 'MPJPE 85 mm world')."""
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def __getattr__(self, name):
+        def call(*args, **kwargs):
+            self.calls.append((name, kwargs.get("text", "")))
+            return StubLayout(self.calls)
+        return call
+
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+
+
 def scene_counts():
     """How many objects, armatures and actions the file holds (to check nothing was added)."""
     import bpy
