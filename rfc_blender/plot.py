@@ -31,11 +31,17 @@ MPJPE_CAP_MM = 500.0
 points above it sit on the top edge."""
 
 
-def nice_step(vmax, count=4):
-    """The smallest of 1, 2, 2.5, 5 x 10^k that splits [0, vmax] into at most `count` intervals."""
+NICE = (1, 2, 2.5, 5, 10)
+SECOND_AXIS_NICE = (1, 1.25, 1.5, 2, 2.5, 3, 4, 5, 6, 7.5, 8, 10)
+"""Steps of the right axis, which must fit the left axis' number of intervals: finer, so
+420 mm ends at 500 rather than 800."""
+
+
+def nice_step(vmax, count=4, steps=NICE):
+    """The smallest of steps x 10^k that splits [0, vmax] into at most `count` intervals."""
     raw = max(float(vmax), 1e-9) / count
     mag = 10.0 ** math.floor(math.log10(raw))
-    return next(m * mag for m in (1, 2, 2.5, 5, 10) if m * mag >= raw * (1 - 1e-9))
+    return next(m * mag for m in steps if m * mag >= raw * (1 - 1e-9))
 
 
 def _trim(text):
@@ -95,7 +101,7 @@ def chart(points, evals=(), width=PANEL_SIZE[0], height=PANEL_SIZE[1], x_kind="c
     y2_ticks = []
     if ev:
         top2 = min(max(float(e[1]) for e in ev), MPJPE_CAP_MM)
-        step2 = nice_step(max(top2, 1.0), n)  # the same number of intervals: the grid lines serve both axes
+        step2 = nice_step(max(top2, 1.0), n, SECOND_AXIS_NICE)  # n intervals: the grid serves both axes
         y2_ticks = [k * step2 for k in range(n + 1)]
     font_w = lambda labels: max(pixfont.text_size(t, s)[0] for t in labels)
     left = 3 * s + font_w([tick_label(v, y_kind) for v in y_ticks]) + 3 * s

@@ -22,3 +22,64 @@ def test_quality_readout_and_bake_while_running(tmp_path):
     assert out["metrics_policy"] == "best" and out["metrics_iteration"] in out["best_iterations"]
     assert any(t.startswith("Latest eval at ") for t in out["real_labels"]), out["real_labels"]
     assert out["final_state"] == "cancelled"
+
+
+# ---- without Blender: the words of the readout, and which policy a result is stale against
+
+import os  # noqa: E402
+import sys  # noqa: E402
+
+from blender.runner import ROOT  # noqa: E402
+
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from rfc_blender import jobs, quality  # noqa: E402
+
+METRICS = {"success": False, "fall_frame": 22, "frames": 23, "mpjpe_mm": 277.4, "mpjpe_root_mm": 92.0,
+           "residual_force_mean_n": 300.0, "residual_force_peak_n": 466.0, "residual_force_body_weight_ratio": 0.43,
+           "foot_skating_m_s": 0.27, "ref_foot_skating_m_s": 0.05, "ground_penetration_mm": 23.0,
+           "policy": "best", "policy_iteration": 40}
+
+
+def test_readout_words():
+    assert quality.readout([]) == [("Quality: waiting for the first evaluation", "TIME")]
+    only = dict(METRICS, wall_s=61.0, iteration=3, best=True)
+    lines = [t for t, _ in quality.readout([only])]
+    assert lines == ["Latest eval at 1:01 (iteration 3): fell at frame 22", "MPJPE 277 mm world, 92 mm root-relative",
+                     "Residual force 43% of body weight (300 N)", "This is the best so far: Bake plays it"]
+    off = dict(METRICS, fall_frame=None, off_track_frame=12)
+    assert quality.outcome(off) == "off the motion from frame 12" and quality.outcome({"success": True}) == "success"
+    assert quality.best_of([dict(only), dict(only, best=False)]) is not None
+    assert quality.best_of([dict(only, best=False)]) == {}, "no flagged evaluation: no best"
+
+
+def test_report_of_metrics():
+    lines = quality.report(METRICS)
+    assert lines[0].endswith("fell at frame 22 (the best policy, iteration 40)")
+    assert "277 mm world, 92 mm root-relative" in lines[1] and "43% of body weight (300 N), peak 466 N" in lines[2]
+    assert "0.27 m/s (the reference's own: 0.05 m/s)" in lines[3] and "23 mm" in lines[4]
+    assert len(quality.report({"success": True, "mpjpe_mm": 50.0})) == 3, "missing figures are left out"
+
+
+def _touch(path, t):
+    with open(path, "a"):
+        pass
+    os.utime(path, (t, t))
+
+
+def test_result_is_stale_against_the_policy_evaluate_plays(tmp_path):
+    job = str(tmp_path)
+    _touch(tmp_path / "checkpoint.pt", 100)
+    assert not jobs.JobInfo(job).can_bake, "a checkpoint alone is not a policy evaluate plays"
+    assert jobs.result_is_stale(job), "no result.npz"
+    _touch(tmp_path / "best.pt", 100)
+    _touch(tmp_path / "result.npz", 200)
+    assert jobs.JobInfo(job).can_bake and not jobs.result_is_stale(job)
+    _touch(tmp_path / "best.pt", 300)
+    assert jobs.result_is_stale(job), "a new best policy while the job runs"
+    _touch(tmp_path / "result.npz", 400)
+    _touch(tmp_path / "policy.pt", 500)
+    assert not jobs.result_is_stale(job), "the final policy.pt does not replace the best one"
+    os.remove(tmp_path / "best.pt")
+    assert jobs.result_is_stale(job) and jobs.policy_file(job).endswith("policy.pt"), "a job without evaluations"

@@ -1,5 +1,6 @@
 """`python -m core inspect`, the subcommand registry, and `core` without bpy."""
 import ast
+import os
 import json
 import pathlib
 import subprocess
@@ -97,6 +98,35 @@ def test_registry_finds_every_command_module():
         assert callable(module.add_parser) and callable(module.run), name
     parser = cli.build_parser()
     assert parser.parse_args(["inspect", "x.bvh"])._run is names["inspect"].run
+
+
+def test_demo_clip_is_the_ballet_clip_in_examples(tmp_path):
+    """`make demo` trains on examples/05_06.amc with 08.asf (never ../shared), and falls back
+    to the generated walk where examples/ is absent (the installed extension)."""
+    from core.commands.demo import demo_clip
+    from core.mocap import load
+
+    path, asf, what = demo_clip(str(tmp_path))
+    assert path == str(ROOT / "examples" / "05_06.amc") and asf == str(ROOT / "examples" / "08.asf")
+    assert "05_06" in what and not os.listdir(tmp_path), "nothing generated"
+    clip = load(path, asf=asf)
+    assert clip.frames > 800 and len(clip.skeleton.names) == 31
+    assert "mocap.cs.cmu.edu" in (ROOT / "examples" / "README.md").read_text() and "NSF EIA-0196217" in (
+        ROOT / "examples" / "README.md").read_text()
+    path, asf, what = demo_clip(str(tmp_path), examples=str(tmp_path / "none"))
+    assert asf is None and path.endswith("synthetic_walk.bvh") and "not found" in what
+
+
+def test_batch_demo_runs_on_the_examples_and_ends_with_the_report(tmp_path):
+    from types import SimpleNamespace
+
+    sys.path.insert(0, str(ROOT))
+    from rfc_blender.batch import demo_commands
+
+    cmds = demo_commands(SimpleNamespace(out=str(tmp_path), synthetic=False, minutes=3.0, iterations=0, tiny=False,
+                                         python=""))
+    assert cmds[0] == ["import", str(ROOT / "examples" / "05_06.amc"), "--asf", str(ROOT / "examples" / "08.asf")]
+    assert [c[0] for c in cmds] == ["import", "train", "bake", "preview", "save", "report"]
 
 
 def test_demo_clip_without_shared_data(tmp_path):
