@@ -377,7 +377,8 @@ def _wait_for(info, what, progress_line):
 
     print(f"[rfc] training {what}{info.name} in {info.job_dir} (pid {info.pid})", flush=True)
     try:
-        jobs.wait(info, on_progress=lambda i, r: print(progress_line(i, r), flush=True))
+        jobs.wait(info, on_progress=lambda i, r: print(progress_line(i, r), flush=True),
+                  on_eval=lambda i, r: print(jobs.eval_line(i, r), flush=True))
     except KeyboardInterrupt:
         jobs.cancel(info)
         jobs.wait(info)

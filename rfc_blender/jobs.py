@@ -598,12 +598,13 @@ def cancel(info):
     return True
 
 
-def wait(info, on_progress=None, poll_s=0.5, timeout_s=None, cancel_after_iterations=None):
+def wait(info, on_progress=None, poll_s=0.5, timeout_s=None, cancel_after_iterations=None, on_eval=None):
     """Block until the job reaches a final state (the path for background mode and batch).
 
-    on_progress(info, record) is called for each new progress line. Returns the JobInfo.
+    on_progress(info, record) is called for each new progress line, on_eval(info, record)
+    for each new evaluation (evals.jsonl). Returns the JobInfo.
     """
-    seen = len(info.records)
+    seen, seen_evals = len(info.records), len(info.evals)
     t0 = time.monotonic()
     while True:
         info.refresh()
@@ -611,6 +612,10 @@ def wait(info, on_progress=None, poll_s=0.5, timeout_s=None, cancel_after_iterat
             if on_progress:
                 on_progress(info, rec)
         seen = len(info.records)
+        for rec in info.evals[seen_evals:]:
+            if on_eval:
+                on_eval(info, rec)
+        seen_evals = len(info.evals)
         if cancel_after_iterations and seen >= cancel_after_iterations and info.state == RUNNING:
             cancel(info)
             cancel_after_iterations = None
@@ -627,6 +632,12 @@ def wait(info, on_progress=None, poll_s=0.5, timeout_s=None, cancel_after_iterat
         if timeout_s is not None and time.monotonic() - t0 > timeout_s:
             raise TimeoutError(f"{info.job_dir}: still {info.state} after {timeout_s:.0f} s")
         time.sleep(poll_s)
+
+
+def eval_line(info, rec):
+    """One line per evaluation for batch output: the figures, and whether it is the new best."""
+    return (f"[rfc] {info.name}: eval {quality.when(rec)}: {quality.outcome(rec)}, MPJPE {quality.mpjpe_figures(rec)}, "
+            f"residual force {quality.force_figures(rec)}" + (", the best so far" if rec.get("best") else ""))
 
 
 def progress_line(info, rec):

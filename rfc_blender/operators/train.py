@@ -53,7 +53,8 @@ class RFC_OT_train(bpy.types.Operator):
         s.active_job = info.job_dir
         self.report({"INFO"}, f"Training {info.name} started (pid {info.pid}); follow it in the RFC tab")
         if self.wait:
-            jobs.wait(info, on_progress=lambda i, r: print(jobs.progress_line(i, r), flush=True))
+            jobs.wait(info, on_progress=lambda i, r: print(jobs.progress_line(i, r), flush=True),
+                      on_eval=lambda i, r: print(jobs.eval_line(i, r), flush=True))
             self.report({"INFO"} if info.state == jobs.DONE else {"WARNING"}, f"{info.name}: {info.summary_line()}")
         return {"FINISHED"}
 
