@@ -7,6 +7,7 @@ from blender.runner import run_script
 def test_quality_readout_and_bake_while_running(tmp_path):
     out = run_script("check_quality.py", tmp_path, user_dir=tmp_path, timeout=240)
     assert out["hand_state"] == "running"
+    assert out["preview_size"] == [256, 160] and out["preview_err"] < 1e-6, "the panel's curve: its 1x pixels"
     labels = out["hand_labels"]
     assert "Latest eval at 2:30 (iteration 50): success" in labels, labels
     assert "MPJPE 92 mm world, 45 mm root-relative" in labels

@@ -66,7 +66,16 @@ def hand_written_job(bpy, training, root, obj_name):
     info = training.JOBS[job]
     info.refresh()
     calls = draw(bpy, job)
-    return {"hand_state": info.state, "hand_labels": [t for n, t in calls if n == "label"],
+    import numpy as np
+
+    from rfc_blender import png
+
+    preview = training.curve_previews()[f"{info.job_dir}|{info.curve_version}"]
+    pixels = np.empty(len(preview.image_pixels_float), np.float32)
+    preview.image_pixels_float.foreach_get(pixels)
+    want = png.to_blender_pixels(info.curve_pixels(1))
+    return {"preview_size": list(preview.image_size), "preview_err": float(np.abs(pixels - want).max()),
+            "hand_state": info.state, "hand_labels": [t for n, t in calls if n == "label"],
             "hand_operators": [t for n, t in calls if n == "operator"], "hand_summary": info.summary_line(),
             "hand_best_iteration": info.best_eval.get("iteration")}
 
