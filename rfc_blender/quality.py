@@ -106,5 +106,7 @@ def report(metrics):
         lines.append(f"foot skating:    {metrics['foot_skating_m_s']:.2f} m/s"
                      + (f" (the reference's own: {ref:.2f} m/s)" if ref is not None else ""))
     if metrics.get("ground_penetration_mm") is not None:
-        lines.append(f"penetration:     {metrics['ground_penetration_mm']:.0f} mm into the floor at most")
+        ref = metrics.get("ref_ground_penetration_mm")
+        lines.append(f"penetration:     {metrics['ground_penetration_mm']:.0f} mm into the floor at most"
+                     + (f" (the reference's own: {ref:.0f} mm)" if ref is not None else ""))
     return lines

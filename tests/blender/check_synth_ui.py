@@ -11,7 +11,7 @@ import time
 from types import SimpleNamespace
 
 import common
-from check_train import StubLayout
+from common import StubLayout
 
 TINY_SYNTH = {"kinematic": {"cvae": {"enc_hidden": 32, "dec_hidden": 48, "mlp_hidden": 32, "z_dim": 8, "batch_size": 16},
                             "steps_per_iteration": 24, "data": {"stride": 3}},
