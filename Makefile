@@ -17,8 +17,9 @@ $(STAMP): requirements.txt requirements-ray.txt
 
 venv: $(STAMP)
 
-# The whole pipeline headless: import a clip, train a few minutes, bake with arrows, save
-# demo_out/demo.blend and its preview PNGs, print the metrics (rfc_blender/batch.py demo).
+# The whole pipeline headless on the ballet clip of examples/ (CMU 05_06): import, train 3
+# minutes, bake the best policy with arrows, save demo_out/demo.blend, the filmstrip and the
+# learning curve, and print the quality figures (rfc_blender/batch.py demo).
 demo: $(STAMP)
 	$(PY) rfc_blender/batch.py demo --minutes 3 --out demo_out
 

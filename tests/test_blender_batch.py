@@ -20,11 +20,16 @@ def test_batch_end_to_end(tmp_path):
     bvh = write_walk_bvh(tmp_path / "walk.bvh", frames=60)
     job, out, blend = tmp_path / "job", tmp_path / "pngs", tmp_path / "demo.blend"
     proc = batch(tmp_path, "import", bvh, "+", "train", "--iterations", 2, "--tiny", "--job-dir", job, "--mode", "explicit",
-                 "+", "bake", "+", "preview", "--frames", 2, "--size", "96x128", "--out", out, "+", "save", blend)
+                 "+", "bake", "+", "preview", "--frames", 2, "--size", "96x128", "--out", out, "+", "save", blend,
+                 "+", "report")
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     lines = [s for s in proc.stdout.splitlines() if s.startswith("[rfc]")]
     assert any("iteration 2" in s for s in lines), lines
     assert any("baked job onto 'walk_RFC'" in s for s in lines) and any("mpjpe_mm" in s for s in lines)
+    assert any(": eval at " in s and "MPJPE" in s for s in lines), "a line per evaluation while it trains"
+    report = [s for s in lines if s.startswith(("[rfc] result:", "[rfc] MPJPE:", "[rfc] residual force:"))]
+    assert len(report) == 3 and "(the best policy, iteration" in report[0], lines
+    assert lines[-2:] == [f"[rfc] see {out / 'filmstrip.png'}", f"[rfc] see {out / 'learning_curve.png'}"]
     for name in ("filmstrip.png", "learning_curve.png"):
         data = (out / name).read_bytes()
         assert data.startswith(b"\x89PNG"), name
