@@ -182,7 +182,7 @@ def evaluate_policy(job, humanoid, reference, policy, where="the policy"):
     return run, metrics
 
 
-EVALUATION_ENV = {"init_noise": 0.0, "max_episode_frames": 0}
+EVALUATION_ENV = {"init_noise": 0.0, "max_episode_frames": 0, "max_tracking_error_m": 0.0, "feedback_base_hz": 0.0}
 """Env settings of an evaluation, whatever the job trained with."""
 
 

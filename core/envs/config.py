@@ -128,6 +128,18 @@ class EnvConfig:
     """Std of the Gaussian noise on joint angles (rad) and velocities at episode start."""
     fall_margin_m: float = 0.1
     """A fall: the root drops below the clip's lowest root height minus this."""
+    max_tracking_error_m: float = 0.0
+    """End an episode, as a fall, when the mean over bodies of the distance between the
+    humanoid's and the reference's body positions (world, m) exceeds this; 0: only falls
+    end it. Samples are then spent near the motion instead of on recoveries far from it."""
+    feedback_base_hz: float = 0.0
+    """Implicit mode: a feedback base under the policy's residual wrench, a PD pull of the
+    root toward the reference's next frame (position and orientation) with this natural
+    frequency (critically damped; 0: none), so the first iterations already follow the clip.
+    It fades out over feedback_fade_steps and is never part of an evaluation or a bake."""
+    feedback_fade_steps: int = 20_000
+    """Policy steps of each environment over which the feedback base fades linearly from full
+    to none (x env.num_envs = training samples: 640 k with 32 envs)."""
     max_episode_frames: int = 0
     """Truncate episodes after this many policy steps (0: at the end of the clip)."""
     max_qacc: float = 1e6

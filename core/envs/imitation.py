@@ -20,7 +20,8 @@ from ..reference import lowest_geom_z
 from ..rotations import quat_conj, quat_mul
 from . import rewards as R
 from .config import EnvConfig, RewardConfig
-from .frames import heading_difference, heading_quat, inverse_rotate
+from .feedback import root_feedback
+from .frames import heading_difference, heading_quat, inverse_rotate, rotate
 from .residual import ResidualForces
 
 DEFAULT_EXPLICIT_ROLES = ("pelvis", "foot")
@@ -41,7 +42,8 @@ def tracking_arrays(ref, parents, heading_axis=None):
     head = heading_quat(ref.qpos[:, 3:7], heading_axis)
     return {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
             "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
-            "lin_vel": inverse_rotate(head, ref.qvel[:, 0:3]), "ang_vel": ref.qvel[:, 3:6], "com": ref.com}
+            "lin_vel": inverse_rotate(head, ref.qvel[:, 0:3]), "ang_vel": ref.qvel[:, 3:6], "com": ref.com,
+            "body_pos": ref.body_pos}
 
 
 class ImitationEnv:
@@ -81,6 +83,8 @@ class ImitationEnv:
         self.pool = ThreadPoolExecutor(cfg.num_threads) if cfg.num_threads > 1 and self.num_envs > 1 else None
         self.chunks = np.array_split(np.arange(self.num_envs), min(cfg.num_threads, self.num_envs))
         self.unstable_total = 0
+        self.steps_taken = 0
+        """Policy steps taken by each env since training began (the feedback base fades with it)."""
         self.auto_reset = True
         """Reset finished episodes inside step() (off for evaluation, which stops at the end)."""
 
@@ -183,11 +187,13 @@ class ImitationEnv:
         return -low
 
     def state_dict(self):
-        return {"rng": self.rng.bit_generator.state}
+        return {"rng": self.rng.bit_generator.state, "steps_taken": self.steps_taken}
 
     def load_state_dict(self, state):
         if state and "rng" in state:
             self.rng.bit_generator.state = state["rng"]
+        if state and "steps_taken" in state:
+            self.steps_taken = int(state["steps_taken"])
 
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float64)
@@ -201,13 +207,16 @@ class ImitationEnv:
             targets = self.fixed_base + self.fixed_scale * pd_a
         before = self._gather(bodies_only=True)
         wrench = self._residual_wrench(res_a, before)
+        self._add_feedback_base(wrench, before)
         blown = self._physics(targets, wrench)
+        self.steps_taken += 1
         self._advance()
         state = self._gather()
         reward, imitation, terms = self._reward(state, res_a)
+        off_track = self._off_track(state)
         unstable = blown | ~np.isfinite(state["qpos"]).all(axis=1) | ~np.isfinite(state["qvel"]).all(axis=1) | (state["qacc"] > self.config.max_qacc)
         flew = state["qpos"][:, 2] > self._flight_height()
-        fell = (state["qpos"][:, 2] < self._fall_height()) | flew
+        fell = (state["qpos"][:, 2] < self._fall_height()) | flew | off_track
         end = self._episode_end()
         done = unstable | fell | end
         truncated = end & ~unstable & ~fell
@@ -218,7 +227,7 @@ class ImitationEnv:
         obs[unstable] = 0.0
         info = {"terms": terms, "imitation_reward": imitation, "truncated": truncated, "unstable": unstable,
                 "residual_force": np.linalg.norm(wrench["force"], axis=2).sum(axis=1), "terminal_obs": obs.copy(),
-                "fell": fell, "flew": flew, "residual_vectors": wrench["force"], "residual_points": wrench["point"]}
+                "fell": fell, "flew": flew, "off_track": off_track, "residual_vectors": wrench["force"], "residual_points": wrench["point"]}
         self.unstable_total += int(unstable.sum())
         if done.any() and self.auto_reset:
             for i in np.flatnonzero(done):
@@ -228,10 +237,43 @@ class ImitationEnv:
         return obs.astype(np.float32), reward, done, info
 
     # ---- internals ---------------------------------------------------------------------
+    def _off_track(self, state):
+        """(N,) bool: the mean body position error to the reference frame is above
+        config.max_tracking_error_m (never when that is 0)."""
+        limit = self.config.max_tracking_error_m
+        if not limit:
+            return np.zeros(self.num_envs, dtype=bool)
+        error = np.linalg.norm(state["xpos"] - self._ref_now()["body_pos"], axis=2).mean(axis=1)
+        return error > limit
+
     def _residual_wrench(self, res_a, state):
         idx = self.explicit_plan_index if self.config.residual_mode == "explicit" else np.array([0])
         return self.residual.wrenches(res_a, state["qpos"][:, 3:7], state["xpos"][:, idx], state["xmat"][:, idx],
                                       state["xipos"][:, idx])
+
+    def feedback_weight(self):
+        """How much of the feedback base acts now: 1 at the start of training, 0 after
+        config.feedback_fade_steps steps (0 always when it is off)."""
+        cfg = self.config
+        if cfg.feedback_base_hz <= 0 or cfg.residual_mode != "implicit":
+            return 0.0
+        return max(0.0, 1.0 - self.steps_taken / max(cfg.feedback_fade_steps, 1))
+
+    def _add_feedback_base(self, wrench, state):
+        """Add the fading PD pull of the root toward the reference's next frame to the
+        implicit wrench (core.envs.feedback); it counts as residual force."""
+        weight = self.feedback_weight()
+        if weight <= 0:
+            return
+        qvel = np.array([d.qvel for d in self.datas])
+        root_dofs = self.model.dof_Madr[:6]
+        inertia = np.array([d.qM[root_dofs] for d in self.datas])
+        force, local = root_feedback(state["qpos"], qvel, self._ref_next_qpos(), self._ref_now()["qvel"], inertia,
+                                     self.config.feedback_base_hz)
+        force, local = weight * force, weight * local
+        wrench["force"] = wrench["force"] + force[:, None]
+        wrench["torque"] = wrench["torque"] + rotate(state["qpos"][:, 3:7], local)[:, None]
+        wrench["qfrc_root"] = wrench["qfrc_root"] + np.concatenate([force, local], axis=1)
 
     def _physics(self, targets, wrench):
         m, n = self.model, self.substeps

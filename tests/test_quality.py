@@ -1,0 +1,186 @@
+"""Issue 13's engine pieces: the metrics by hand, the tracking-error end of an episode, the
+feedback base and its fading, and the evaluations a job makes of itself (evals.jsonl, best.pt)."""
+import json
+
+import numpy as np
+import pytest
+
+from core.envs.config import EnvConfig, RewardConfig
+from core.envs.feedback import root_feedback, rotation_vector
+from core.envs.imitation import ImitationEnv
+from core.evaluate import frame_errors, metrics_of, root_relative_mpjpe_mm
+from core.humanoid import build
+from core.jobs import Budget, load_policy, policy_file, run_training
+from core.jobs.evals import EvalLog, quality_key, read_evals
+from core.mocap import load
+from core.ppo import ppo_config
+from core.reference import make_reference
+from conftest import mocap
+from toy_env import TOY_PPO, PointMassEnv
+
+
+@pytest.fixture(scope="module")
+def problem():
+    clip = load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
+    hum = build(clip)
+    return hum, make_reference(clip, hum)
+
+
+def make(problem, **kw):
+    hum, ref = problem
+    kw = {"num_envs": 2, "num_threads": 1, "init_noise": 0.0, **kw}
+    return ImitationEnv(hum, ref, EnvConfig(**kw), RewardConfig(), seed=0)
+
+
+# ---- metrics --------------------------------------------------------------------------
+def test_root_relative_mpjpe_ignores_drift_world_mpjpe_does_not():
+    ref = np.zeros((4, 3, 3))
+    ref[:, 1, 0] = 0.5  # a body half a metre in front of the root
+    sim = ref + np.array([1.0, 0, 0])  # the whole body 1 m off
+    assert root_relative_mpjpe_mm(sim, ref) == pytest.approx(0.0)
+    assert frame_errors(sim, ref) == pytest.approx(np.ones(4))
+    sim[:, 1, 0] += 0.3  # one body of three 0.3 m further
+    assert root_relative_mpjpe_mm(sim, ref) == pytest.approx(100.0)
+
+
+def _record(body_pos, fall=None):
+    f = body_pos.shape[0]
+    return {"body_pos": body_pos, "residual_force": np.zeros((f, 1, 3)), "fall_frame": fall,
+            "foot_contact": np.zeros((f, 1), bool), "foot_index": np.array([0]), "penetration": np.zeros(f)}
+
+
+class _Ref:
+    def __init__(self, body_pos):
+        self.body_pos, self.fps, self.frames = body_pos, 30.0, body_pos.shape[0]
+
+
+def test_success_needs_the_whole_clip_no_fall_and_no_frame_off_by_03_m():
+    ref = np.zeros((10, 2, 3))
+    ok = metrics_of(_record(ref + 0.1), _Ref(ref), 60.0)
+    assert ok["success"] and ok["frames_tracked"] == 10 and ok["off_track_frame"] is None
+    drift = ref.copy()
+    drift[6:, :, 0] = 0.4  # stays up but wanders 0.4 m off from frame 6
+    off = metrics_of(_record(drift), _Ref(ref), 60.0)
+    assert not off["success"] and off["off_track_frame"] == 6 and off["frames_tracked"] == 6
+    fell = metrics_of(_record(ref[:5], fall=4), _Ref(ref), 60.0)
+    assert not fell["success"] and fell["frames_tracked"] == 4
+
+
+def test_quality_key_orders_success_frames_then_error_and_residual_force():
+    base = {"success": True, "frames_tracked": 100, "mpjpe_mm": 50.0, "residual_force_body_weight_ratio": 0.10}
+    assert quality_key(base) > quality_key({**base, "success": False})
+    assert quality_key({**base, "success": False, "frames_tracked": 90}) < quality_key(
+        {**base, "success": False, "frames_tracked": 95, "mpjpe_mm": 200.0})
+    # 10 % of body weight less residual force is worth 40 mm of MPJPE.
+    assert quality_key({**base, "mpjpe_mm": 89.0, "residual_force_body_weight_ratio": 0.0}) > quality_key(base)
+    assert quality_key({**base, "mpjpe_mm": 91.0, "residual_force_body_weight_ratio": 0.0}) < quality_key(base)
+
+
+# ---- the tracking-error end of an episode ---------------------------------------------
+def test_far_from_the_reference_ends_the_episode_as_a_fall(problem):
+    env = make(problem, max_tracking_error_m=0.3)
+    env.reset(seed=0)
+    push = np.zeros((2, env.act_dim))
+    push[0, env.nh + 0] = 3.0  # env 0 pushed sideways at 3 body weights, env 1 left alone
+    ended = None
+    for k in range(20):
+        _, _, done, info = env.step(push)
+        assert not info["off_track"][1]
+        if done[0]:
+            ended = k
+            assert info["off_track"][0] and info["fell"][0] and not info["truncated"][0]
+            break
+    assert ended is not None and ended < 15
+    # The same push without the bound: no episode end for it that early.
+    env = make(problem)
+    env.reset(seed=0)
+    for _ in range(ended + 1):
+        _, _, done, info = env.step(push)
+        assert not info["off_track"].any()
+
+
+# ---- the feedback base ----------------------------------------------------------------
+def test_rotation_vector_by_hand():
+    half = 0.3
+    q = np.array([[np.cos(half), 0, np.sin(half), 0], [-np.cos(half), 0, -np.sin(half), 0], [1.0, 0, 0, 0]])
+    assert rotation_vector(q) == pytest.approx(np.array([[0, 0.6, 0], [0, 0.6, 0], [0, 0, 0]]))
+
+
+def test_feedback_is_zero_on_target_and_pulls_toward_it():
+    qpos = np.array([[0.0, 0, 1.0, 1, 0, 0, 0]])
+    qvel = np.zeros((1, 6))
+    inertia = np.array([[60.0, 60, 60, 8, 8, 3]])
+    f, t = root_feedback(qpos, qvel, qpos, qvel, inertia, 1.0)
+    assert np.abs(f).max() == 0 and np.abs(t).max() == 0
+    target = qpos.copy()
+    target[0, 0] = 0.1  # 10 cm ahead
+    target[0, 3:7] = [np.cos(0.05), 0, 0, np.sin(0.05)]  # 0.1 rad about z
+    f, t = root_feedback(qpos, qvel, target, qvel, inertia, 1.0)
+    w2 = (2 * np.pi) ** 2
+    assert f[0] == pytest.approx([60 * w2 * 0.1, 0, 0])
+    assert t[0] == pytest.approx([0, 0, 3 * w2 * 0.1], rel=1e-3)
+    moving = qvel.copy()
+    moving[0, 0] = 1.0  # already moving toward it at 1 m/s: damped
+    assert root_feedback(qpos, moving, target, qvel, inertia, 1.0)[0][0, 0] < f[0, 0]
+    far = target.copy()
+    far[0, 0] = 10.0  # capped at 1.5 body weights
+    assert np.linalg.norm(root_feedback(qpos, qvel, far, qvel, inertia, 1.0)[0]) == pytest.approx(60 * 9.81 * 1.5)
+
+
+def test_feedback_base_holds_the_body_on_the_clip_and_fades(problem):
+    def error_after(steps, **kw):
+        """Mean body error to the reference (m) after `steps` of zero actions from frame 0."""
+        env = make(problem, residual_mode="implicit", **kw)
+        env.reset(seed=0)
+        for i in range(2):
+            env.reset_at(i, 0, noise=False)
+        for _ in range(steps):
+            _, _, _, info = env.step(np.zeros((2, env.act_dim)))
+        error = np.linalg.norm(env._gather()["xpos"][0] - env._ref_now()["body_pos"][0], axis=1).mean()
+        return error, info, env
+
+    free, _, _ = error_after(35)
+    held, info, env = error_after(35, feedback_base_hz=1.0, feedback_fade_steps=10_000)
+    assert held < 0.5 * free and free > 0.15  # measured: 0.08 m against 0.23 m
+    assert info["residual_force"][0] > 50.0  # it counts as residual force
+    assert env.feedback_weight() == pytest.approx(1 - 35 / 10_000)
+    env.load_state_dict({"steps_taken": 10_000})
+    assert env.feedback_weight() == 0.0 and env.state_dict()["steps_taken"] == 10_000
+    _, info, _ = error_after(2, feedback_base_hz=1.0, feedback_fade_steps=1)  # gone after one step
+    assert info["residual_force"][0] == 0.0
+    assert make(problem, feedback_base_hz=2.0, residual_mode="off").feedback_weight() == 0.0
+
+
+# ---- evaluations while training -------------------------------------------------------
+def _fake_metrics(success, frames, mpjpe):
+    return {"success": success, "frames_tracked": frames, "frames": frames, "mpjpe_mm": mpjpe,
+            "residual_force_body_weight_ratio": 0.0}
+
+
+def test_evaluations_keep_the_best_policy_and_resume_cleanly(tmp_path):
+    """A scripted quality per evaluation (the toy env has no clip): best.pt follows it."""
+    script = iter([_fake_metrics(False, 10, 300), _fake_metrics(True, 50, 80), _fake_metrics(True, 50, 120),
+                   _fake_metrics(True, 50, 70), _fake_metrics(True, 50, 75)])
+    cfg = ppo_config("fast", **TOY_PPO)
+    run_training(PointMassEnv, cfg, Budget(iterations=3), tmp_path, evaluate=lambda policy: next(script),
+                 eval_interval_s=0.0)
+    evals = read_evals(tmp_path)
+    # Interval 0: after the first and the last iteration only.
+    assert [(e["iteration"], e["best"]) for e in evals] == [(1, True), (3, True)]
+    assert json.loads((tmp_path / "best.json").read_text())["iteration"] == 3
+    assert policy_file(tmp_path) == (tmp_path / "best.pt", "best")
+    assert policy_file(tmp_path, "last") == (tmp_path / "policy.pt", "last")
+    assert load_policy(tmp_path / "best.pt")(np.zeros(4)).shape == (2,)
+    run_training(PointMassEnv, cfg, Budget(iterations=5), tmp_path, resume=True, evaluate=lambda policy: next(script),
+                 eval_interval_s=0.0)
+    evals = read_evals(tmp_path)
+    assert [(e["iteration"], e["best"], e["mpjpe_mm"]) for e in evals] == [(1, True, 300), (3, True, 80),
+                                                                            (5, False, 120)]
+    assert json.loads((tmp_path / "best.json").read_text())["iteration"] == 3
+
+
+def test_eval_log_timing(tmp_path):
+    log = EvalLog(tmp_path, evaluate=None, interval_s=30.0)
+    assert log.due(1.0)  # nothing evaluated yet: the first iteration
+    log.last_wall_s = 1.0
+    assert not log.due(20.0) and log.due(31.5) and log.due(2.0, final=True)
