@@ -184,3 +184,28 @@ def test_eval_log_timing(tmp_path):
     assert log.due(1.0)  # nothing evaluated yet: the first iteration
     log.last_wall_s = 1.0
     assert not log.due(20.0) and log.due(31.5) and log.due(2.0, final=True)
+
+
+# ---- adaptive starts ------------------------------------------------------------------
+def test_adaptive_starts_come_before_where_episodes_fail(problem):
+    env = make(problem, adaptive_start=1.0, adaptive_start_lead_s=0.5)
+    env.reset(seed=0)
+    assert env.failures.sum() == 0  # nothing failed yet: uniform
+    env.t[:] = 100
+    env._count_failures(np.array([True, False]))
+    assert env.failures[100] == 1.0 and env.failures.sum() == 1.0
+    assert {env._start_frame() for _ in range(20)} == {85}  # 0.5 s = 15 frames before
+    env._count_failures(np.array([True, True]))
+    fade = 1 - 1 / 500  # each new failure fades the older ones
+    assert env.failures[100] == pytest.approx((fade + 1) * fade + 1)
+    restored = make(problem, adaptive_start=1.0)
+    restored.load_state_dict(env.state_dict())
+    assert np.array_equal(restored.failures, env.failures)
+    half = make(problem, adaptive_start=0.5)
+    half.load_state_dict(env.state_dict())
+    starts = [half._start_frame() for _ in range(200)]
+    assert 60 < starts.count(85) < 140  # about half adaptive, the rest uniform
+    plain = make(problem)
+    plain.t[:] = 100
+    plain._count_failures(np.array([True, True]))
+    assert plain.failures.sum() == 0

@@ -140,6 +140,13 @@ class EnvConfig:
     feedback_fade_steps: int = 20_000
     """Policy steps of each environment over which the feedback base fades linearly from full
     to none (x env.num_envs = training samples: 640 k with 32 envs)."""
+    adaptive_start: float = 0.0
+    """Share of episodes that start shortly before a frame where recent episodes failed
+    (drawn in proportion to the failures per frame, fading over ~500 failures), the rest at
+    a uniform random frame; 0: all uniform (the paper's)."""
+    adaptive_start_lead_s: float = 0.5
+    """An adaptive start is this many seconds before the failure frame it was drawn for (so
+    the policy practises the way into the hard part, not only the part itself)."""
     max_episode_frames: int = 0
     """Truncate episodes after this many policy steps (0: at the end of the clip)."""
     max_qacc: float = 1e6

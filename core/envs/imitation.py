@@ -25,6 +25,8 @@ from .frames import heading_difference, heading_quat, inverse_rotate, rotate
 from .residual import ResidualForces
 
 DEFAULT_EXPLICIT_ROLES = ("pelvis", "foot")
+FAILURE_MEMORY = 500
+"""Failures an adaptive start remembers (each new one fades the others by 1/500)."""
 BADQACC = mujoco.mjtWarning.mjWARN_BADQACC
 
 
@@ -84,6 +86,8 @@ class ImitationEnv:
         self.chunks = np.array_split(np.arange(self.num_envs), min(cfg.num_threads, self.num_envs))
         self.unstable_total = 0
         self.steps_taken = 0
+        self.failures = np.zeros(reference.frames)
+        """(F,) recent failures per frame of the clip (config.adaptive_start)."""
         """Policy steps taken by each env since training began (the feedback base fades with it)."""
         self.auto_reset = True
         """Reset finished episodes inside step() (off for evaluation, which stops at the end)."""
@@ -123,8 +127,24 @@ class ImitationEnv:
 
     # ---- the reference, per env (a subclass may give every env its own, e.g. forecasts) ----
     def _new_episode(self, i):
-        """Start env i's next episode at a random frame of the clip."""
-        self._reset_one(i, self.rng.integers(0, self.frames - 2))
+        """Start env i's next episode at a random frame of the clip (or, with
+        config.adaptive_start, shortly before a frame where episodes have been failing)."""
+        self._reset_one(i, self._start_frame())
+
+    def _start_frame(self):
+        cfg, last = self.config, self.frames - 3
+        if cfg.adaptive_start > 0 and self.failures.sum() > 0 and self.rng.random() < cfg.adaptive_start:
+            fail = self.rng.choice(len(self.failures), p=self.failures / self.failures.sum())
+            return int(np.clip(fail - round(cfg.adaptive_start_lead_s * cfg.policy_fps), 0, last))
+        return int(self.rng.integers(0, self.frames - 2))
+
+    def _count_failures(self, failed):
+        """Remember the frames where episodes failed (for adaptive starts), older ones fading."""
+        if not failed.any() or self.config.adaptive_start <= 0:
+            return
+        for frame in self.t[failed]:
+            self.failures *= 1.0 - 1.0 / FAILURE_MEMORY
+            self.failures[min(int(frame), len(self.failures) - 1)] += 1.0
 
     def _ref_now(self):
         """Reference quantities at each env's current frame: dict of (N, ...) arrays."""
@@ -187,13 +207,15 @@ class ImitationEnv:
         return -low
 
     def state_dict(self):
-        return {"rng": self.rng.bit_generator.state, "steps_taken": self.steps_taken}
+        return {"rng": self.rng.bit_generator.state, "steps_taken": self.steps_taken, "failures": self.failures}
 
     def load_state_dict(self, state):
         if state and "rng" in state:
             self.rng.bit_generator.state = state["rng"]
         if state and "steps_taken" in state:
             self.steps_taken = int(state["steps_taken"])
+        if state and "failures" in state and len(state["failures"]) == len(self.failures):
+            self.failures = np.array(state["failures"], dtype=float)
 
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float64)
@@ -222,6 +244,7 @@ class ImitationEnv:
         truncated = end & ~unstable & ~fell
         reward = np.where(unstable, 0.0, reward)
         imitation = np.where(unstable, 0.0, imitation)
+        self._count_failures(fell | unstable)
         self._end_of_step(done)
         obs = self._observe(state)
         obs[unstable] = 0.0
