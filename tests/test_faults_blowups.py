@@ -93,4 +93,4 @@ def test_a_ten_minute_clip_at_120_hz_builds_with_bounded_memory(tmp_path):
     # The 72,000 frames of the file are ~36 MB as float64; the build keeps a few copies at
     # most (parsed, resampled to 30 Hz, the reference): no more than ~12x the file's text.
     assert out["grew_mb"] < 12 * size_mb, out
-    record("a clip of 10 minutes at 120 Hz", lost=None)
+    record(f"a clip of 10 minutes at 120 Hz (memory +{out['grew_mb']:.0f} MB for a {size_mb:.0f} MB file)", lost=None)
