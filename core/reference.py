@@ -7,7 +7,7 @@ At the policy rate (30 Hz by default), per frame:
   ee_pos (F, E, 3)   feet, hands and head
   com (F, 3)     centre of mass
 and the lowest root height of the clip (the fall threshold is measured from it). The clip is
-lifted so that at frame 0 the lowest collision shape touches the floor.
+moved up or down so that its standing feet are on the floor (floor_shift).
 """
 from dataclasses import dataclass, fields
 
@@ -30,7 +30,7 @@ class Reference:
     com: np.ndarray
     lowest_root_z: float
     z_shift_m: float
-    """Metres added to the clip's heights so that the feet touch the floor at frame 0."""
+    """Metres added to the clip's heights so that its standing feet are on the floor (floor_shift)."""
     body_names: list
     ee_names: list
 
@@ -205,9 +205,10 @@ def clip_qpos(clip, humanoid):
     return qpos
 
 
-def lowest_geom_z(model, data):
-    """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics."""
-    g = np.flatnonzero(model.geom_bodyid != 0)
+def lowest_geom_z(model, data, geoms=None):
+    """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics;
+    geoms: only these geom ids."""
+    g = np.flatnonzero(model.geom_bodyid != 0) if geoms is None else np.asarray(geoms, dtype=int)
     size, centre = model.geom_size[g], data.geom_xpos[g]
     zrow = data.geom_xmat[g][:, 6:9]  # third row of each rotation: world z of the local axes
     kind = model.geom_type[g]
@@ -219,6 +220,40 @@ def lowest_geom_z(model, data):
     return float(low.min()) if low.size else 0.0
 
 
+STANCE_SPEED_M_S = 0.25
+"""A foot whose joint moves slower than this on the floor plane is standing (for the floor)."""
+
+
+def floor_shift(model, data, qpos, feet, fps):
+    """Metres to add to a clip's heights so that it stands on the floor: minus the median of
+    the lowest point of a standing foot's shapes (frames where that foot's joint moves slower
+    than STANCE_SPEED_M_S horizontally). From the first frame alone, a clip that starts on a
+    toe or a heel floats or sinks for the rest of it: CMU 02_01 floated 47 mm above the floor
+    (its feet touched it in 0-2 % of frames) and 05_06 sank 70 mm (median) into it, errors
+    that the simulation, standing on the floor, adds to every frame's MPJPE. Without feet, or
+    when no foot ever stands, the lowest shape of the first frame touches the floor.
+    qpos (F, nq); feet: body ids."""
+    geoms = [np.flatnonzero(model.geom_bodyid == b) for b in feet]
+    if not feet or any(g.size == 0 for g in geoms) or qpos.shape[0] < 2:
+        data.qpos[:] = qpos[0]
+        mujoco.mj_kinematics(model, data)
+        return -lowest_geom_z(model, data)
+    low, xy = np.empty((qpos.shape[0], len(feet))), np.empty((qpos.shape[0], len(feet), 2))
+    for t in range(qpos.shape[0]):
+        data.qpos[:] = qpos[t]
+        mujoco.mj_kinematics(model, data)
+        low[t] = [lowest_geom_z(model, data, g) for g in geoms]
+        xy[t] = data.xpos[feet, :2]
+    speed = np.linalg.norm(np.diff(xy, axis=0), axis=2) * fps
+    speed = np.minimum(np.vstack([speed[:1], speed]), np.vstack([speed, speed[-1:]]))  # (F, K): either side
+    standing = speed < STANCE_SPEED_M_S
+    if not standing.any():
+        data.qpos[:] = qpos[0]
+        mujoco.mj_kinematics(model, data)
+        return -lowest_geom_z(model, data)
+    return -float(np.median(low[standing]))
+
+
 def make_reference(clip, humanoid, fps=POLICY_FPS):
     """The humanoid's reference trajectory for a clip (metres, z up) at `fps`."""
     if clip.frames < 2:
@@ -227,9 +262,8 @@ def make_reference(clip, humanoid, fps=POLICY_FPS):
     qpos = clip_qpos(sampled, humanoid)
     model = humanoid.model
     data = mujoco.MjData(model)
-    data.qpos[:] = qpos[0]
-    mujoco.mj_kinematics(model, data)
-    shift = -lowest_geom_z(model, data)
+    shift = floor_shift(model, data, qpos, [humanoid.body_ids[k] for k, p in enumerate(humanoid.plan)
+                                           if p.role == "foot"], fps)
     qpos[:, 2] += shift
 
     ids = humanoid.body_ids

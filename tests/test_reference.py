@@ -53,21 +53,39 @@ def test_paper_preset_keeps_the_legs_exact_and_the_rest_close():
     assert err.mean() < 0.05
 
 
-def test_feet_touch_the_floor_at_the_start_and_fall_threshold():
-    clip = load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
+def _lowest_foot_heights(hum, ref):
+    """(F,) the lowest point of either foot per frame, m."""
+    from core.reference import lowest_geom_z
+
+    data = mujoco.MjData(hum.model)
+    feet = [hum.body_ids[k] for k, p in enumerate(hum.plan) if p.role == "foot"]
+    geoms = np.flatnonzero(np.isin(hum.model.geom_bodyid, feet))
+    out = []
+    for q in ref.qpos:
+        data.qpos[:] = q
+        mujoco.mj_kinematics(hum.model, data)
+        out.append(lowest_geom_z(hum.model, data, geoms))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("amc,asf", [("05_06", "08"), ("02_01", "12")])
+def test_the_standing_feet_are_on_the_floor(amc, asf):
+    """Not only at frame 0: a walk's lowest foot is on the floor (within 2 cm) most of the
+    time, and the ballet clip sinks into it less than when frame 0 set the floor alone."""
+    clip = load(mocap(f"cmu/amc/{amc}.amc"), asf=mocap(f"cmu/asf/{asf}.asf"))
     hum = build(clip)
     ref = make_reference(clip, hum)
-    data = mujoco.MjData(hum.model)
-    data.qpos[:] = ref.qpos[0]
-    mujoco.mj_forward(hum.model, data)
-    floor = hum.model.geom("floor").id
-    # Touching: a contact with the floor exists, penetrating less than 1 mm.
-    depths = [-data.contact[i].dist for i in range(data.ncon) if floor in (data.contact[i].geom1, data.contact[i].geom2)]
-    assert depths and max(depths) < 1e-3
+    low = _lowest_foot_heights(hum, ref)
+    on_floor = np.mean(np.abs(low) < 0.02)
+    if amc == "02_01":
+        assert on_floor > 0.5
+    else:  # measured: median -27 mm (-68 mm from frame 0 alone); relevés sink deeper with rigid feet
+        assert -0.04 < np.median(low) < 0.0
     assert ref.lowest_root_z == pytest.approx(ref.qpos[:, 2].min())
-    assert ref.fps == 30 and ref.frames == 222  # 885 frames at 120 Hz -> every 4th
-    assert ref.ee_pos.shape == (222, 5, 3) and sorted(ref.ee_names) == ["head", "lfoot", "lwrist", "rfoot", "rwrist"]
-    assert ref.com.shape == (222, 3) and np.isfinite(ref.com).all()
+    if amc == "05_06":
+        assert ref.fps == 30 and ref.frames == 222  # 885 frames at 120 Hz -> every 4th
+        assert ref.ee_pos.shape == (222, 5, 3) and sorted(ref.ee_names) == ["head", "lfoot", "lwrist", "rfoot", "rwrist"]
+        assert ref.com.shape == (222, 3) and np.isfinite(ref.com).all()
 
 
 def test_angles_never_jump_more_than_the_motion_itself():
