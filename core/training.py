@@ -28,6 +28,14 @@ from .sampling.config import RESUME_FREE, sampler_from_config
 TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward_preset", "reward",
             "ppo_preset", "ppo", "budget", "seed", "sampler", "repair", "evaluation"}
 DEFAULT_BUDGET = {"minutes": 10.0}
+IMITATION_ENV_DEFAULTS = {"max_tracking_error_m": 0.3}
+"""Imitation jobs end an episode 0.3 m off the clip (the success bound). Measured on 05_06 at
+equal samples (bench/bench_quality.py, seeds 0 and 1): 49 frames tracked from frame 0 at 200 k
+samples against 30 and 29 without it. Saved jobs keep what they trained with."""
+IMITATION_PPO_DEFAULTS = {"log_std": -1.6}
+"""Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target) instead of the paper's
+0.1: with the tracking bound, 67 frames tracked from frame 0 at 200 k samples against 49 on
+05_06 (seed 0), at more residual force (20 % of body weight against 11 %)."""
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
 
@@ -114,9 +122,12 @@ def resolve(raw, base_dir=None):
     ppo = raw.get("ppo") or {}
     if not isinstance(reward, dict) or not isinstance(ppo, dict):
         raise ConfigError("'reward' and 'ppo' must be objects of settings")
-    ppo = dict(ppo)
+    ppo = {**(IMITATION_PPO_DEFAULTS if raw.get("ppo_preset", "fast") == "fast" else {}), **ppo}
     ppo.setdefault("seed", seed)
-    env = from_dict(EnvConfig, raw.get("env") or {}, "env")
+    env = raw.get("env") or {}
+    if not isinstance(env, dict):
+        raise ConfigError("'env' must be an object of settings")
+    env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **env}, "env")
     return Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
                units=raw.get("units", "auto"), fps=raw.get("fps"),
                humanoid=from_dict(HumanoidConfig, raw.get("humanoid") or {}, "humanoid"),
