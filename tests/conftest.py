@@ -1,4 +1,4 @@
-"""Shared test helpers: where the shared motion capture lives."""
+"""Shared test helpers: where the shared motion capture lives, the ballet problem."""
 import os
 import pathlib
 
@@ -15,6 +15,18 @@ def mocap(rel):
     path = MOCAP / rel
     assert path.exists(), f"missing shared mocap file {path}"
     return path
+
+
+@pytest.fixture(scope="module")
+def problem():
+    """(humanoid, reference) of CMU 05_06 (ballet) on subject 08's skeleton, the paper's clip."""
+    from core.humanoid import build
+    from core.mocap import load
+    from core.reference import make_reference
+
+    clip = load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
+    hum = build(clip)
+    return hum, make_reference(clip, hum)
 
 
 def pytest_terminal_summary(terminalreporter):

@@ -9,18 +9,7 @@ from core.envs.config import EnvConfig, RewardConfig, reward_config
 from core.envs.frames import heading_difference, heading_quat
 from core.envs.imitation import ImitationEnv
 from core.rotations import quat_mul
-from core.humanoid import build
-from core.mocap import load
-from core.reference import make_reference
 from core.config_util import ConfigError
-from conftest import mocap
-
-
-@pytest.fixture(scope="module")
-def problem():
-    clip = load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
-    hum = build(clip)
-    return hum, make_reference(clip, hum)
 
 
 def make(problem, **kw):

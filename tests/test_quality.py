@@ -9,21 +9,10 @@ from core.envs.config import EnvConfig, RewardConfig
 from core.envs.feedback import root_feedback, rotation_vector
 from core.envs.imitation import ImitationEnv
 from core.evaluate import frame_errors, metrics_of, root_relative_mpjpe_mm
-from core.humanoid import build
 from core.jobs import Budget, load_policy, policy_file, run_training
 from core.jobs.evals import EvalLog, quality_key, read_evals
-from core.mocap import load
 from core.ppo import ppo_config
-from core.reference import make_reference
-from conftest import mocap
 from toy_env import TOY_PPO, PointMassEnv
-
-
-@pytest.fixture(scope="module")
-def problem():
-    clip = load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
-    hum = build(clip)
-    return hum, make_reference(clip, hum)
 
 
 def make(problem, **kw):

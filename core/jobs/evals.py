@@ -18,8 +18,8 @@ import json
 import pathlib
 
 from .checkpoint import save_policy
-from .files import BEST, BEST_META, EVALS, atomic_write, read_json, write_json
-from .progress import _clean, read_progress
+from .files import BEST, BEST_META, EVALS, read_json, write_json
+from .progress import _clean, read_progress, truncate_progress
 
 RESIDUAL_MM_PER_BODY_WEIGHT = 400.0
 """MPJPE-equivalent of a residual force equal to the body weight (4 mm per percent)."""
@@ -43,12 +43,7 @@ def best_record(job_dir):
 
 def truncate_evals(job_dir, last_iteration):
     """Keep the records of iterations <= last_iteration (on resume from that checkpoint)."""
-    path = pathlib.Path(job_dir) / EVALS
-    if not path.exists():
-        return
-    keep = [r for r in read_evals(job_dir) if r.get("iteration", 0) <= last_iteration]
-    text = "".join(json.dumps(r, sort_keys=True) + "\n" for r in keep)
-    atomic_write(path, lambda f: f.write(text), mode="w")
+    truncate_progress(job_dir, last_iteration, EVALS)
 
 
 def clear_evals(job_dir):

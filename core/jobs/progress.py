@@ -53,13 +53,14 @@ def read_progress(job_dir, name=PROGRESS):
     return out
 
 
-def truncate_progress(job_dir, last_iteration):
+def truncate_progress(job_dir, last_iteration, name=PROGRESS):
     """Keep only records with iteration <= last_iteration (on resume: drop the lines of
-    iterations that completed after the checkpoint that is being resumed from)."""
-    path = pathlib.Path(job_dir) / PROGRESS
+    iterations that completed after the checkpoint that is being resumed from); name: which
+    JSON-lines file of the job (progress.jsonl by default)."""
+    path = pathlib.Path(job_dir) / name
     if not path.exists():
         return
-    keep = [r for r in read_progress(job_dir) if r.get("iteration", 0) <= last_iteration]
+    keep = [r for r in read_progress(job_dir, name) if r.get("iteration", 0) <= last_iteration]
     text = "".join(json.dumps(r, sort_keys=True) + "\n" for r in keep)
     atomic_write(path, lambda f: f.write(text), mode="w")
 
