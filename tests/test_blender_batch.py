@@ -3,7 +3,7 @@ save in one call, the saved .blend holds the baked action and arrows; --help; er
 import os
 import subprocess
 
-from blender.runner import BPY_PYTHON, ROOT, run_script
+from blender.runner import BPY_PYTHON, ROOT, TRAIN_PYTHON, run_script
 
 from core.mocap.synthetic import write_walk_bvh
 
@@ -19,7 +19,8 @@ def batch(tmp_path, *args, timeout=240):
 def test_batch_end_to_end(tmp_path):
     bvh = write_walk_bvh(tmp_path / "walk.bvh", frames=60)
     job, out, blend = tmp_path / "job", tmp_path / "pngs", tmp_path / "demo.blend"
-    proc = batch(tmp_path, "import", bvh, "+", "train", "--iterations", 2, "--tiny", "--job-dir", job, "--mode", "explicit",
+    proc = batch(tmp_path, "import", bvh, "+", "train", "--iterations", 2, "--tiny", "--job-dir", job,
+                 "--python", TRAIN_PYTHON, "--mode", "explicit",
                  "+", "bake", "+", "preview", "--frames", 2, "--size", "96x128", "--out", out, "+", "save", blend)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     lines = [s for s in proc.stdout.splitlines() if s.startswith("[rfc]")]

@@ -24,7 +24,11 @@ def test_check_and_install_environment(tmp_path):
     out = run_script("check_env.py", wheels, user_dir=tmp_path, timeout=300)
     assert not out["bogus"]["ok"] and "not an executable" in out["bogus"]["message"]
     assert any("Install training environment" in line for line in out["bogus"]["lines"]), "says how to fix it"
-    assert out["auto"]["ok"] and out["auto"]["how"] == "Blender's own Python"
+    if out["blender_has_engine"]:
+        assert out["auto"]["ok"] and out["auto"]["how"] == "Blender's own Python"
+    else:  # found elsewhere (the installed environment, the project's .venv), or the report says how to fix it
+        assert out["auto"]["how"] != "Blender's own Python"
+        assert out["auto"]["ok"] or any("Install training environment" in line for line in out["auto"]["lines"])
     assert out["online_access"] is False  # the bpy module runs with online access off
     assert out["refused"][0] == ["CANCELLED"] and "Online access is disabled" in out["refused"][1]
     assert not out["venv_after_refusal"]

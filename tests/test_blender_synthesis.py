@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from blender.runner import BPY_PYTHON, ROOT, run_script
+from blender.runner import BPY_PYTHON, ROOT, TRAIN_PYTHON, run_script
 from kinematic_fixtures import clip_paths
 
 BATCH = ROOT / "rfc_blender" / "batch.py"
@@ -23,7 +23,7 @@ def test_batch_train_synth_bake_synth_and_crowd(tmp_path):
     clips = clip_paths()
     job, blend = tmp_path / "synth", tmp_path / "crowd.blend"
     proc = batch(tmp_path, "import", clips[0], "+", "train-synth", "--clips", *clips, "--iterations", 2, "--tiny",
-                 "--job-dir", job, "+", "bake-synth", "--seconds", 3, "--seed", 5,
+                 "--job-dir", job, "--python", TRAIN_PYTHON, "+", "bake-synth", "--seconds", 3, "--seed", 5,
                  "+", "bake-crowd", "--count", 3, "--seconds", 3, "--layout", "scatter", "--area", "8x8",
                  "--spacing", 2.5, "--seed", 1, "--threads", 2, "+", "save", blend)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]

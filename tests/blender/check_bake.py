@@ -28,7 +28,7 @@ def main(workdir):
     from rfc_blender.operators.train import RFC_OT_bake
 
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
-    prefs.FALLBACK.python_path = sys.executable
+    prefs.FALLBACK.python_path = common.TRAIN_PYTHON
     bvh = write_walk_bvh(os.path.join(workdir, "walk.bvh"), frames=60)
     assert bpy.ops.rfc.import_bvh(filepath=bvh) == {"FINISHED"}
     obj = bpy.context.object

@@ -28,6 +28,7 @@ def main(wheel_dir):
     out["bogus"] = prefs.check_environment()
     prefs.FALLBACK.python_path = ""
     out["auto"] = prefs.check_environment()
+    out["blender_has_engine"] = jobs.check_interpreter(sys.executable)["ok"]  # bpy 5.1+ (Python 3.13): no torch
     assert bpy.ops.rfc.check_environment() == {"FINISHED"}
     out["refused"] = call(bpy.ops.rfc.install_environment)
     out["venv_after_refusal"] = os.path.exists(prefs.venv_dir())

@@ -28,7 +28,7 @@ def main(workdir, *clips):
     from rfc_blender.ui import panel
 
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
-    prefs.FALLBACK.python_path = sys.executable
+    prefs.FALLBACK.python_path = common.TRAIN_PYTHON
     arms = []
     for k, clip in enumerate(clips):
         assert bpy.ops.rfc.import_bvh(filepath=clip, mannequin=k == 0) == {"FINISHED"}

@@ -66,7 +66,7 @@ def main(workdir):
     from rfc_blender import jobs, prefs, training
 
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
-    prefs.FALLBACK.python_path = sys.executable
+    prefs.FALLBACK.python_path = common.TRAIN_PYTHON
     bvh = write_walk_bvh(os.path.join(workdir, "walk.bvh"), frames=60)
     assert bpy.ops.rfc.import_bvh(filepath=bvh, mannequin=False) == {"FINISHED"}
     obj = bpy.context.object
@@ -144,7 +144,7 @@ def main(workdir):
         out["bad_bodies"] = str(err)
     out["bad_bodies_left_nothing"] = len(os.listdir(prefs.jobs_root())) == before
     t0 = time.monotonic()
-    jobs.evaluate(info.job_dir, sys.executable)  # waits for the background evaluation the poller started
+    jobs.evaluate(info.job_dir, common.TRAIN_PYTHON)  # waits for the background evaluation the poller started
     out["result_after_wait"] = not jobs.result_is_stale(info.job_dir)
     out["evaluate_wait_s"] = time.monotonic() - t0
     report = prefs.check_environment()

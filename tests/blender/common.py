@@ -4,12 +4,20 @@ A script prints one line `RFC_RESULT {json}` with its measurements and exits 0; 
 failed check raises, so the process exits non-zero with a traceback on stderr.
 """
 import json
+import os
 import pathlib
 import sys
 import traceback
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 RESULT_TAG = "RFC_RESULT "
+TRAIN_PYTHON = os.environ.get("RFC_TRAIN_PYTHON") or sys.executable
+"""The training interpreter the scripts give the add-on: RFC_TRAIN_PYTHON, else this one.
+
+Blender 5.1+ (bpy 5.1-5.3) runs Python 3.13, where the engine's torch is not installed in
+the bpy venv (PyPI's Linux torch is the CUDA build): the engine then runs in another Python,
+as it does for an animator whose training environment is not Blender's.
+"""
 
 
 def use_source_tree():

@@ -3,7 +3,8 @@
 Each `tests/test_blender_*.py` test calls `run_script("check_x.py", args...)`: the script
 runs with this interpreter (the venv's, which has the bpy module) or, when the environment
 variable RFC_BPY_PYTHON names another Python (e.g. a venv with `bpy==4.2.*`, see
-`make test-compat`), with that one; a scratch Blender user
+`make test-compat`), with that one; RFC_TRAIN_PYTHON names the training interpreter the
+scripts give the add-on (default: the one running them); a scratch Blender user
 folder (BLENDER_USER_RESOURCES) so the real preferences are never touched, and no shell.
 It must print one `RFC_RESULT {json}` line and exit 0; the parsed JSON is returned.
 """
@@ -19,6 +20,9 @@ ROOT = HERE.parents[1]
 RESULT_TAG = "RFC_RESULT "
 BPY_PYTHON = os.environ.get("RFC_BPY_PYTHON") or sys.executable
 """The interpreter that runs the bpy scripts: RFC_BPY_PYTHON if set, else this one."""
+TRAIN_PYTHON = os.environ.get("RFC_TRAIN_PYTHON") or BPY_PYTHON
+"""The training interpreter the tests hand to the add-on (RFC_TRAIN_PYTHON, else the bpy one;
+common.TRAIN_PYTHON inside the scripts)."""
 
 
 def run_script(script, *args, user_dir, timeout=120):
