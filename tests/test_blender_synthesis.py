@@ -51,7 +51,7 @@ def test_batch_synth_help_and_errors(tmp_path):
     assert proc.returncode == 0
     for word in ("train-synth", "bake-synth", "bake-crowd", "--count", "--layout", "--facing", "--area"):
         assert word in proc.stdout, word
-    proc = batch(tmp_path, "train-synth")
+    proc = batch(tmp_path, "train-synth", "--python", TRAIN_PYTHON)
     assert proc.returncode == 1 and "--clips" in proc.stderr and "Traceback" not in proc.stderr
     os.makedirs(tmp_path / "empty")
     proc = batch(tmp_path, "import", clip_paths()[0], "+", "bake-crowd", "--job-dir", tmp_path / "empty", "--count", 2)

@@ -38,6 +38,7 @@ def main(zip_path, bvh):
     prefs_mod = sys.modules[module + ".rfc_blender.prefs"]
     training = sys.modules[module + ".rfc_blender.training"]
     addon_prefs = bpy.context.preferences.addons[module].preferences
+    addon_prefs.python_path = common.TRAIN_PYTHON
     out["prefs_class"] = type(addon_prefs).__name__
     out["engine_root"] = jobs_mod.ENGINE_ROOT
     bpy.context.scene.rfc.armature = obj
