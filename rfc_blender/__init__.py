@@ -6,6 +6,10 @@ Blender.
 """
 import importlib
 
+TESTED_BLENDER = ("4.2", "4.5", "5.0", "5.3")
+"""Blender versions the add-on is tested on, as the bpy modules 4.2.23, 4.5.15, 5.0.1 and 5.3.1
+(`make test` runs 5.0.1 and 5.3.1, `make test-compat` all four; Makefile BPY_VERSION_*)."""
+
 # bpy-using submodules, registered in this order and unregistered in reverse.
 _MODULES = ("props", "prefs", "operators", "ui", "training")
 

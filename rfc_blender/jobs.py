@@ -23,6 +23,7 @@ import sys
 import time
 
 from . import plot
+from .env_install import pins_for
 
 ENGINE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 """The folder holding `core/` and `rfc_blender/`: the extension's root (or the source tree)."""
@@ -51,10 +52,8 @@ for name in ("numpy", "mujoco", "torch"):
 print("RFC_ENV " + json.dumps(out))
 """
 REQUIRED = ("numpy", "mujoco", "torch")
-PINS = {"mujoco": "3.3.7", "torch": "2.13.0", "numpy": "1.26.4"}
-"""The versions the engine is tested with (requirements.txt)."""
-RAY_PIN = {"ray": "2.61.0"}
-"""The optional Ray extra (requirements-ray.txt): installed too when a Ray Cluster is set."""
+PINS = pins_for((3, 11))
+"""The versions of the project's own 3.11 venv (requirements.txt); a 3.13 one has numpy 2.3.5."""
 
 _check_cache = {}
 

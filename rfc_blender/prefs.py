@@ -6,14 +6,13 @@ it is not an enabled add-on, so `get()` falls back to `FALLBACK`, an object with
 fields that batch scripts and tests may set.
 """
 import os
-import subprocess
 import sys
 import threading
 
 import bpy
 from bpy.props import IntProperty, StringProperty
 
-from . import jobs
+from . import TESTED_BLENDER, env_install, jobs
 
 ADDON_ID = __package__.rsplit(".", 1)[0] if "." in __package__ else __package__
 """The add-on's module name: `bl_ext.<repo>.rfc_blender` installed, `rfc_blender` in the source tree."""
@@ -31,7 +30,7 @@ class _Fallback:
 FALLBACK = _Fallback()
 LAST_CHECK = {}
 """The last 'Check training environment' report (shown in the preferences)."""
-INSTALL = {"state": "idle", "log": "", "message": ""}
+INSTALL = {"state": "idle", "log": "", "message": "", "lines": []}
 """The running or last 'Install training environment' (written by its thread, read by a timer)."""
 
 
@@ -116,22 +115,20 @@ def check_environment(context=None):
 
 # ---------------------------------------------------------------------------- installing
 
-def default_packages(context=None):
-    """The pinned engine dependencies, plus Ray when the preferences name a Ray Cluster."""
-    pins = dict(jobs.PINS, **(jobs.RAY_PIN if (getattr(get(context), "ray_address", "") or "").strip() else {}))
-    return [f"{m}=={v}" for m, v in pins.items()]
+def install_plan(context=None, base_python=None):
+    """What 'Install training environment' would install for Blender's Python, and why
+    (env_install.plan; Ray when the preferences name a Ray Cluster). ValueError for an untested Python."""
+    version, system, machine = env_install.base_info(base_python)
+    ray = bool((getattr(get(context), "ray_address", "") or "").strip())
+    return env_install.plan(version, system, machine, ray=ray)
 
 
-def install_commands(venv, packages=None, wheel_dir="", dry_run=False, base_python=None):
-    """The two commands (create the venv, pip install the pins) as argument lists (no shell)."""
-    packages = list(packages or default_packages())
-    py = jobs.venv_python(venv)
-    pip = [py, "-m", "pip", "install", "--disable-pip-version-check"]
-    if wheel_dir:
-        pip += ["--no-index", "--find-links", wheel_dir]
-    if dry_run:
-        pip.append("--dry-run")
-    return [[base_python or sys.executable, "-m", "venv", venv], pip + packages]
+def plan_lines(context=None):
+    """The preferences' lines on the training environment: what is chosen and why, or why none is."""
+    try:
+        return install_plan(context)["reasons"]
+    except ValueError as err:
+        return [str(err)]
 
 
 def install_refusal(wheel_dir=""):
@@ -147,21 +144,22 @@ def install_refusal(wheel_dir=""):
     return None
 
 
-def run_install(venv, packages=None, wheel_dir="", dry_run=False, base_python=None, timeout=3600):
-    """Create the venv and pip-install into it, blocking; returns (ok, message, log). No bpy used."""
-    log = []
-    for cmd in install_commands(venv, packages, wheel_dir, dry_run, base_python):
-        log.append("$ " + " ".join(cmd))
-        INSTALL["log"] = "\n".join(log)
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=jobs._worker_env(1))
-        except (OSError, subprocess.TimeoutExpired) as e:
-            return False, f"{cmd[0]} could not run: {e}", "\n".join(log)
-        log.append((proc.stdout + proc.stderr).strip())
-        if proc.returncode != 0:
-            return False, f"{' '.join(cmd[:4])} failed: {jobs._last_error(proc.stderr or proc.stdout)}", "\n".join(log)
+def run_install(venv, packages=None, wheel_dir="", dry_run=False, base_python=None):
+    """Build the training venv (env_install.install, atomic), blocking; returns (ok, message, log). No bpy used.
+
+    torch comes from the plan's index (PyTorch's CPU index on Linux) unless a wheel folder is set.
+    """
+    try:
+        plan = install_plan(base_python=base_python)
+    except ValueError as err:
+        return False, str(err), ""
+    packages = list(packages or [f"{m}=={v}" for m, v in plan["pins"].items()])
+    INSTALL["lines"] = lines = []  # filled as the steps finish: the preferences show the last one
+    ok, message, log = env_install.install(venv, packages, base_python=base_python, wheel_dir=wheel_dir,
+                                           index=None if wheel_dir else plan["torch_index"], dry_run=dry_run,
+                                           log=lines)
     jobs._check_cache.pop(jobs.venv_python(venv), None)
-    return True, f"installed into {venv}", "\n".join(log)
+    return ok, message, log
 
 
 def start_install(venv, packages=None, wheel_dir="", dry_run=False):
@@ -210,7 +208,11 @@ class RFC_OT_install_environment(bpy.types.Operator):
         if refusal:
             self.report({"ERROR"}, refusal)
             return {"CANCELLED"}
-        packages = self.packages.split() or default_packages(context)
+        try:
+            packages = self.packages.split() or [f"{m}=={v}" for m, v in install_plan(context)["pins"].items()]
+        except ValueError as err:  # a Python without tested pins
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
         if bpy.app.background:  # no timers: install now
             INSTALL.update(state="running")
             ok, message, log = run_install(venv_dir(), packages, wheel_dir, self.dry_run)
@@ -272,8 +274,15 @@ class RFCPreferences(bpy.types.AddonPreferences):
             box = layout.box()
             for line in LAST_CHECK["lines"]:
                 box.label(text=line, icon="CHECKMARK" if LAST_CHECK["ok"] else "ERROR")
+        box = layout.box()
+        box.label(text="Training environment the install creates:")
+        for line in plan_lines(context):
+            box.label(text=line)
+        box.label(text="Tested with Blender " + ", ".join(TESTED_BLENDER))
         if INSTALL["state"] != "idle":
             layout.label(text=f"Install: {INSTALL['state']} {INSTALL['message']}")
+            if INSTALL["state"] == "running" and INSTALL["lines"]:  # the step pip is on
+                layout.label(text=next((s for s in reversed(INSTALL["lines"]) if s.startswith("$ ")), "")[-120:])
 
 
 CLASSES = (RFC_OT_check_environment, RFC_OT_install_environment, RFCPreferences)

@@ -37,6 +37,13 @@ def test_check_and_install_environment(tmp_path):
     check = out["venv_check"]
     assert not check["ok"] and check["missing"] == ["numpy", "mujoco", "torch"]
     assert "lacks numpy, mujoco, torch" in check["message"] and "mujoco==3.3.7" in check["message"]
-    assert out["commands"][-3:] == ["mujoco==3.3.7", "torch==2.13.0", "numpy==1.26.4"]
-    assert out["commands_ray"][-4:] == ["mujoco==3.3.7", "torch==2.13.0", "numpy==1.26.4", "ray==2.61.0"]
-    assert ["--no-index", "--find-links", "/w"] == out["commands"][5:8] and "--dry-run" in out["commands"]
+    # the plan for Blender's own Python: numpy 2 on 3.13 (5.1+), the CPU torch on Linux; the preferences say why
+    plan, numpy = out["plan"], "1.26.4" if out["python"] == [3, 11] else "2.3.5"
+    assert plan["pins"] == {"mujoco": "3.3.7", "torch": "2.13.0", "numpy": numpy}
+    assert plan["torch_index"] == "https://download.pytorch.org/whl/cpu"
+    assert out["plan_lines"] == plan["reasons"] and "CPU index" in plan["reasons"][-1]
+    assert out["plan_ray"]["pins"]["ray"] == "2.61.0"
+    assert out["failed"][0] == ["CANCELLED"] and out["failed_state"] == "failed"
+    assert out["failed"][1].strip() == ("Error: Install failed: rfc_tiny_pkg==0.2: no wheel of it for Python %d.%d on "
+                                        "this platform" % tuple(out["python"]))
+    assert out["user_dir_after_failure"] == ["jobs", "venv"], "the failed re-install left the working environment alone"

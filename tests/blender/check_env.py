@@ -42,10 +42,16 @@ def main(wheel_dir):
     out["tiny_value"] = proc.stdout.strip()
     prefs.FALLBACK.python_path = venv_py
     out["venv_check"] = prefs.check_environment()
-    out["commands"] = prefs.install_commands("/v", wheel_dir="/w", dry_run=True)[1]
+    out["python"] = list(sys.version_info[:2])
+    out["plan"] = prefs.install_plan()
+    out["plan_lines"] = prefs.plan_lines()
     prefs.FALLBACK.ray_address = "auto"
-    out["commands_ray"] = prefs.install_commands("/v", dry_run=True)[1]
+    out["plan_ray"] = prefs.install_plan()
     prefs.FALLBACK.ray_address = ""
+    # A failing install (the pin's wheel is not in the folder): one line naming it, nothing left.
+    out["failed"] = call(bpy.ops.rfc.install_environment, packages="rfc_tiny_pkg==0.2")
+    out["failed_state"] = prefs.INSTALL["state"]
+    out["user_dir_after_failure"] = sorted(os.listdir(os.path.dirname(prefs.venv_dir())))
     common.result(**out)
 
 
