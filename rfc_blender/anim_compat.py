@@ -6,6 +6,15 @@
   5.0 removed it. An object plays a slot through `animation_data.action_slot`.
   `channelbag.fcurves.new` takes a `group_name` from 5.0 on; on 4.4/4.5 the F-Curve is
   put into a `channelbag.groups` entry afterwards.
+- 5.1-5.3 (Python 3.13, numpy 2): nothing the add-on uses changed. Checked by comparing the
+  RNA of bpy 5.0.1 and 5.3.1 (properties and function signatures of Action, its slots,
+  layers, strips, channelbags, F-Curves and keyframes, AnimData, Object, PoseBone, Scene,
+  Image, UILayout, AddonPreferences, WindowManager; `bpy.app`, `bpy.app.timers`): the action
+  API is identical, the rest only gained members (`deep_hash`, `UILayout.prop` options,
+  `bpy.app.handlers.exit_pre`); `bpy.app.online_access` and the timers are unchanged. The
+  extension manifest schema 1.0.0 is the same for add-ons (5.3 adds the `asset-library`
+  type). The add-on draws no GPU overlays (the force arrows are keyed objects). The bpy
+  module of 5.3 ends normally at exit, as 5.0 does.
 
 One more version difference lives here because it has no better home: `exit_process`
 (the end of a process that runs Blender as the `bpy` module).
