@@ -23,7 +23,7 @@ import sys
 import time
 
 from . import plot
-from .env_install import pins_for
+from .env_install import pins_for, venv_python
 
 ENGINE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 """The folder holding `core/` and `rfc_blender/`: the extension's root (or the source tree)."""
@@ -105,13 +105,6 @@ def project_venv_python(root=ENGINE_ROOT):
         if os.path.isfile(path):
             return path
     return None
-
-
-def venv_python(venv_dir):
-    """The interpreter inside a virtual environment folder."""
-    if os.name == "nt":
-        return os.path.join(venv_dir, "Scripts", "python.exe")
-    return os.path.join(venv_dir, "bin", "python")
 
 
 def detect_interpreter(user_path="", installed_venv=None, blender_python=None):

@@ -7,7 +7,6 @@ the object transform as well.
 """
 import json
 import os
-import sys
 
 import numpy as np
 

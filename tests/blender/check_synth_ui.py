@@ -6,7 +6,6 @@ usage: python check_synth_ui.py WORKDIR CLIP.bvh CLIP.bvh [CLIP.bvh ...]   (clip
 import json
 import math
 import os
-import sys
 import time
 from types import SimpleNamespace
 
