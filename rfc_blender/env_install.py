@@ -207,7 +207,10 @@ def install(venv, packages, base_python=None, wheel_dir="", index=None, dry_run=
     _clear_leftovers(parent, name)
     tmp = tempfile.mkdtemp(prefix=f".{name}-building-", dir=parent)  # same folder: the final rename is atomic
     try:
-        version = ".".join(map(str, base_info(base_python)[0]))
+        try:
+            version = ".".join(map(str, base_info(base_python)[0]))
+        except (OSError, subprocess.SubprocessError, ValueError) as e:
+            return False, f"Install failed: {base_python} could not run: {e}", ""
         steps = commands(tmp, base_python, packages, wheel_dir, index, dry_run)
         if not dry_run:
             steps.append([venv_python(tmp), "-c", "import " + ", ".join(import_names(packages))])
@@ -225,7 +228,7 @@ def install(venv, packages, base_python=None, wheel_dir="", index=None, dry_run=
                 elif cmd[1:3] == ["-m", "venv"]:
                     why = f"{base_python} -m venv failed: {_last_line(out)}"
                 else:
-                    why = pip_failure(out, cmd[cmd.index("install") + 1:], version)
+                    why = pip_failure(out, [p for p in packages if p in cmd], version)
                 return False, f"Install failed: {why}", "\n".join(log)
         if dry_run:
             return True, f"dry run: pip would install {' '.join(packages)}", "\n".join(log)

@@ -6,6 +6,7 @@ it is not an enabled add-on, so `get()` falls back to `FALLBACK`, an object with
 fields that batch scripts and tests may set.
 """
 import os
+import subprocess
 import sys
 import threading
 
@@ -151,8 +152,8 @@ def run_install(venv, packages=None, wheel_dir="", dry_run=False, base_python=No
     """
     try:
         plan = install_plan(base_python=base_python)
-    except ValueError as err:
-        return False, str(err), ""
+    except (ValueError, OSError, subprocess.SubprocessError) as err:  # untested Python, or it does not run
+        return False, f"Install failed: {err}", ""
     packages = list(packages or [f"{m}=={v}" for m, v in plan["pins"].items()])
     INSTALL["lines"] = lines = []  # filled as the steps finish: the preferences show the last one
     ok, message, log = env_install.install(venv, packages, base_python=base_python, wheel_dir=wheel_dir,
