@@ -43,6 +43,8 @@ def test_check_and_install_environment(tmp_path):
     assert plan["torch_index"] == "https://download.pytorch.org/whl/cpu"
     assert out["plan_lines"] == plan["reasons"] and "CPU index" in plan["reasons"][-1]
     assert out["plan_ray"]["pins"]["ray"] == "2.61.0"
+    assert set(plan["reasons"]) <= set(out["prefs_labels"]), "the preferences show what was chosen and why"
+    assert "Tested with Blender 4.2, 4.5, 5.0, 5.3" in out["prefs_labels"]
     assert out["failed"][0] == ["CANCELLED"] and out["failed_state"] == "failed"
     assert out["failed"][1].strip() == ("Error: Install failed: rfc_tiny_pkg==0.2: no wheel of it for Python %d.%d on "
                                         "this platform" % tuple(out["python"]))

@@ -2,12 +2,16 @@
 without online access and installs from a local wheel folder into the extension's user folder.
 
 usage: python check_env.py WHEEL_DIR
+Also: the plan for Blender's own Python (pins, torch index, why) as the preferences draw it,
+and a failing re-install (one line, the working environment kept).
 """
 import os
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import common
+from check_train import StubLayout
 
 
 def call(op, **kwargs):
@@ -45,6 +49,9 @@ def main(wheel_dir):
     out["python"] = list(sys.version_info[:2])
     out["plan"] = prefs.install_plan()
     out["plan_lines"] = prefs.plan_lines()
+    calls = []
+    prefs.RFCPreferences.draw(SimpleNamespace(layout=StubLayout(calls)), bpy.context)
+    out["prefs_labels"] = [text for name, text in calls if name == "label"]
     prefs.FALLBACK.ray_address = "auto"
     out["plan_ray"] = prefs.install_plan()
     prefs.FALLBACK.ray_address = ""
