@@ -85,17 +85,16 @@ $(COMPAT_DIR)/numpy2/.installed:
 	touch $@
 
 # The engine's whole suite (all but the bpy tests) on numpy 2.3.5; `make test` runs it on 1.26.4.
-test-numpy2: $(COMPAT_DIR)/numpy2/.installed
-	$(NUMPY2) -m pytest -q -p no:cacheprovider $(filter-out $(wildcard $(BPY_TESTS)),$(wildcard tests/test_*.py)) \
-	  $(BPY_FREE_TESTS)
+# The few bpy runs inside it (batch.py) use bpy 5.3.1, which bundles numpy 2 too.
+test-numpy2: $(COMPAT_DIR)/numpy2/.installed $(COMPAT_DIR)/bpy53/.installed
+	RFC_BPY_PYTHON=$(BPY53) RFC_TRAIN_PYTHON=$(NUMPY2) $(NUMPY2) -m pytest -q -p no:cacheprovider \
+	  $(filter-out $(wildcard $(BPY_TESTS)),$(wildcard tests/test_*.py)) $(BPY_FREE_TESTS)
 
 # The bpy tests on every tested Blender: 4.2 and 4.5 LTS, 5.0 and the newest 5.x (about 2-3
 # minutes each once the venvs exist), and the engine's suite on numpy 2. Not part of `make test`.
 test-compat: $(STAMP) $(foreach v,$(BPY_COMPAT) 53,$(COMPAT_DIR)/bpy$(v)/.installed) $(COMPAT_DIR)/numpy2/.installed
-	status=0; for v in $(BPY_COMPAT); do \
-	  echo "== bpy tests with bpy $$($(COMPAT_DIR)/bpy$$v/bin/python -c 'import importlib.metadata as m; print(m.version("bpy"))')"; \
-	  RFC_BPY_PYTHON=$(COMPAT_DIR)/bpy$$v/bin/python $(PY) -m pytest -q $(BPY_TESTS) || status=1; \
-	done; \
+	status=0; $(foreach v,$(BPY_COMPAT),echo "== bpy tests with bpy $(BPY_VERSION_$(v))"; \
+	  RFC_BPY_PYTHON=$(COMPAT_DIR)/bpy$(v)/bin/python $(PY) -m pytest -q $(BPY_TESTS) || status=1;) \
 	echo "== bpy tests with bpy 5.0.1 (.venv)"; $(PY) -m pytest -q $(BPY_TESTS) || status=1; \
 	echo "== bpy tests with bpy $(BPY_VERSION_53) (Python 3.13), training in $(PY)"; $(RUN_BPY53) || status=1; \
 	echo "== engine tests on numpy 2"; $(MAKE) --no-print-directory test-numpy2 || status=1; \

@@ -90,8 +90,10 @@ def test_failed_first_install_leaves_nothing(tmp_path):
     venv = tmp_path / "venv"
     ok, message, _ = env_install.install(str(venv), ["rfc-no-such-package==1.0"], base_python=sys.executable,
                                          wheel_dir=str(tmp_path))
-    assert not ok and f"rfc-no-such-package==1.0: no wheel of it for Python {sys.version_info[0]}.{sys.version_info[1]}" in message
+    py = "%d.%d" % sys.version_info[:2]
+    assert not ok and f"rfc-no-such-package==1.0: no wheel of it for Python {py}" in message
     assert list(tmp_path.iterdir()) == []
     ok, message, _ = env_install.install(str(venv), ["numpy==2.3.5"], base_python=str(tmp_path / "no-python"))
-    assert not ok and message.startswith(f"Install failed: {tmp_path / 'no-python'} could not run") and "\n" not in message
+    assert not ok and "\n" not in message
+    assert message.startswith(f"Install failed: {tmp_path / 'no-python'} could not run")
     assert list(tmp_path.iterdir()) == []

@@ -141,14 +141,15 @@ def test_cli_job_on_processes_stops_on_sigterm_and_leaves_no_process_after_sigki
 
 def test_blender_training_with_two_cpu_threads_runs_two_worker_processes(tmp_path):
     """The add-on (here its headless batch.py) turns the CPU-threads preference into workers."""
-    from blender.runner import BPY_PYTHON
+    from blender.runner import BPY_PYTHON, TRAIN_PYTHON
     from core.jobs import load_checkpoint
 
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
     job = tmp_path / "job"
     proc = subprocess.run([BPY_PYTHON, str(ROOT / "rfc_blender" / "batch.py"), "import",
                            str(mocap("cmu/amc/05_06.amc")), "--asf", str(mocap("cmu/asf/08.asf")), "+", "train",
-                           "--iterations", "1", "--tiny", "--threads", "2", "--job-dir", str(job)],
+                           "--iterations", "1", "--tiny", "--threads", "2", "--job-dir", str(job),
+                           "--python", TRAIN_PYTHON],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     saved = json.loads((job / "config.json").read_text())

@@ -151,13 +151,14 @@ def test_crowd_synthesis_as_ray_tasks(dual_job, tmp_path):
 
 
 def test_batch_bake_crowd_spreads_characters_over_the_cluster(dual_job, tmp_path):
-    from blender.runner import BPY_PYTHON
+    from blender.runner import BPY_PYTHON, TRAIN_PYTHON
 
     address = ray.get_runtime_context().gcs_address
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
     proc = subprocess.run([BPY_PYTHON, str(ROOT / "rfc_blender" / "batch.py"), "import", clip_paths()[0], "+",
                            "bake-crowd", "--job-dir", str(dual_job), "--count", "3", "--seconds", "2",
-                           "--ray-address", address, "+", "save", str(tmp_path / "crowd.blend")],
+                           "--ray-address", address, "--python", TRAIN_PYTHON,
+                           "+", "save", str(tmp_path / "crowd.blend")],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     lines = [s for s in proc.stdout.splitlines() if s.startswith("[rfc]")]
@@ -169,7 +170,7 @@ def test_batch_bake_crowd_spreads_characters_over_the_cluster(dual_job, tmp_path
 
 
 def test_batch_train_runs_its_environments_on_the_cluster(tmp_path):
-    from blender.runner import BPY_PYTHON
+    from blender.runner import BPY_PYTHON, TRAIN_PYTHON
 
     address = ray.get_runtime_context().gcs_address
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
@@ -177,7 +178,8 @@ def test_batch_train_runs_its_environments_on_the_cluster(tmp_path):
     proc = subprocess.run([BPY_PYTHON, str(ROOT / "rfc_blender" / "batch.py"), "import",
                            str(mocap("cmu/amc/05_06.amc")), "--asf", str(mocap("cmu/asf/08.asf")), "+", "train",
                            "--iterations", "1", "--tiny", "--job-dir", str(job), "--ray-address", address,
-                           "--ray-workers", "2"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+                           "--ray-workers", "2", "--python", TRAIN_PYTHON], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     saved = json.loads((job / "config.json").read_text())
     assert saved["sampler"]["backend"] == "ray" and saved["sampler"]["workers"] == 2
