@@ -50,6 +50,10 @@ NO_TORCH_TESTS := tests/test_rotations.py tests/test_mocap_bvh.py tests/test_moc
   tests/test_mocap_malformed.py tests/test_mocap_resample.py tests/test_mocap_cross.py tests/test_humanoid.py \
   tests/test_reference.py tests/test_envs.py tests/test_kinematic_data.py tests/test_kinematic_poses.py \
   $(BPY_FREE_TESTS)
+# Three tests in those files run torch (the `core` CLI imports it; an env test samples a policy):
+# they run on numpy 2 in test-numpy2, which has torch.
+NEEDS_TORCH := tests/test_humanoid.py::test_cli_writes_xml_that_plain_mujoco_loads \
+  tests/test_humanoid.py::test_cli_refuses_a_hand_with_a_clear_message tests/test_envs.py::test_residual_dimensions_can_explore_wider
 RUN_BPY53 = RFC_BPY_PYTHON=$(BPY53) RFC_TRAIN_PYTHON=$(abspath $(PY)) $(PY) -m pytest -q $(BPY_TESTS)
 
 .PHONY: test-compat test-numpy2
@@ -61,7 +65,7 @@ test: $(STAMP) $(COMPAT_DIR)/bpy53/.installed
 	@echo "== bpy tests with bpy $(BPY_VERSION_53) (Python 3.13, numpy 2), training in $(PY)"
 	$(RUN_BPY53)
 	@echo "== engine tests without torch on Python 3.13, numpy 2"
-	$(BPY53) -m pytest -q -p no:cacheprovider $(NO_TORCH_TESTS)
+	$(BPY53) -m pytest -q -p no:cacheprovider $(NO_TORCH_TESTS) $(addprefix --deselect ,$(NEEDS_TORCH))
 
 $(COMPAT_DIR)/bpy%/.installed:
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "needs $(PYTHON)"; exit 1; }
