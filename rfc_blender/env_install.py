@@ -219,7 +219,8 @@ def install(venv, packages, base_python=None, wheel_dir="", index=None, dry_run=
             try:
                 proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=_env())
             except (OSError, subprocess.TimeoutExpired) as e:
-                return False, f"{os.path.basename(cmd[0])} could not run: {e}", "\n".join(log)
+                what = " ".join(p for p in packages if p in cmd) or " ".join(cmd[1:3])
+                return False, f"Install failed: {what}: {e}", "\n".join(log)
             out = (proc.stdout + proc.stderr).strip()
             log.append(out)
             if proc.returncode != 0:
