@@ -6,7 +6,6 @@ it is not an enabled add-on, so `get()` falls back to `FALLBACK`, an object with
 fields that batch scripts and tests may set.
 """
 import os
-import subprocess
 import sys
 import threading
 
@@ -145,31 +144,26 @@ def install_refusal(wheel_dir=""):
     return None
 
 
-def run_install(venv, packages=None, wheel_dir="", dry_run=False, base_python=None):
-    """Build the training venv (env_install.install, atomic), blocking; returns (ok, message, log). No bpy used.
+def run_install(venv, packages, index=None, wheel_dir="", dry_run=False, base_python=None):
+    """Build the training venv (env_install.install, atomic), blocking; returns (ok, message, log).
 
-    torch comes from the plan's index (PyTorch's CPU index on Linux) unless a wheel folder is set.
+    Touches no bpy (it runs in a thread): the plan's packages and torch `index` come from the
+    caller. A wheel folder replaces every index (pip --no-index).
     """
-    try:
-        plan = install_plan(base_python=base_python)
-    except (ValueError, OSError, subprocess.SubprocessError) as err:  # untested Python, or it does not run
-        return False, f"Install failed: {err}", ""
-    packages = list(packages or [f"{m}=={v}" for m, v in plan["pins"].items()])
     INSTALL["lines"] = lines = []  # filled as the steps finish: the preferences show the last one
     ok, message, log = env_install.install(venv, packages, base_python=base_python, wheel_dir=wheel_dir,
-                                           index=None if wheel_dir else plan["torch_index"], dry_run=dry_run,
-                                           log=lines)
+                                           index=None if wheel_dir else index, dry_run=dry_run, log=lines)
     jobs._check_cache.pop(jobs.venv_python(venv), None)
     return ok, message, log
 
 
-def start_install(venv, packages=None, wheel_dir="", dry_run=False):
-    """run_install in a thread (it touches no bpy); INSTALL tells how it goes."""
+def start_install(venv, packages, index=None, wheel_dir="", dry_run=False):
+    """run_install in a thread; INSTALL tells how it goes."""
     if INSTALL["state"] == "running":
         return False
 
     def work():
-        ok, message, log = run_install(venv, packages, wheel_dir, dry_run)
+        ok, message, log = run_install(venv, packages, index, wheel_dir, dry_run)
         INSTALL.update(state="done" if ok else "failed", message=message, log=log)
 
     INSTALL.update(state="running", message="installing...", log="")
@@ -210,17 +204,19 @@ class RFC_OT_install_environment(bpy.types.Operator):
             self.report({"ERROR"}, refusal)
             return {"CANCELLED"}
         try:
-            packages = self.packages.split() or [f"{m}=={v}" for m, v in install_plan(context)["pins"].items()]
+            plan = install_plan(context)
         except ValueError as err:  # a Python without tested pins
             self.report({"ERROR"}, str(err))
             return {"CANCELLED"}
+        packages = self.packages.split() or [f"{m}=={v}" for m, v in plan["pins"].items()]
+        index = plan["torch_index"]
         if bpy.app.background:  # no timers: install now
             INSTALL.update(state="running")
-            ok, message, log = run_install(venv_dir(), packages, wheel_dir, self.dry_run)
+            ok, message, log = run_install(venv_dir(), packages, index, wheel_dir, self.dry_run)
             INSTALL.update(state="done" if ok else "failed", message=message, log=log)
             self.report({"INFO"} if ok else {"ERROR"}, message)
             return {"FINISHED"} if ok else {"CANCELLED"}
-        if not start_install(venv_dir(), packages, wheel_dir, self.dry_run):
+        if not start_install(venv_dir(), packages, index, wheel_dir, self.dry_run):
             self.report({"WARNING"}, "an installation is already running")
             return {"CANCELLED"}
         bpy.app.timers.register(_install_poll, first_interval=1.0)
