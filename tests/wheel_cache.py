@@ -22,8 +22,11 @@ def python313():
     candidates += sorted(glob.glob(os.path.join(roots[0], "versions", "3.13*", "bin", "python3.13")), reverse=True)
     candidates.append(shutil.which("python3.13") or "")
     for python in filter(None, candidates):
-        proc = subprocess.run([python, "-c", "import sys; print(sys.version_info[:2] == (3, 13))"],
-                              capture_output=True, text=True)
+        try:
+            proc = subprocess.run([python, "-c", "import sys; print(sys.version_info[:2] == (3, 13))"],
+                                  capture_output=True, text=True, timeout=60)
+        except OSError:  # not there (a name on no PATH)
+            continue
         if proc.stdout.strip() == "True":
             return python
     raise AssertionError("needs a Python 3.13 (pyenv install 3.13, or set RFC_PYTHON313)")
