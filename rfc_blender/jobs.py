@@ -24,6 +24,7 @@ import sys
 import time
 
 from . import plot, png, quality
+from .env_install import pins_for, venv_python
 
 ENGINE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 """The folder holding `core/` and `rfc_blender/`: the extension's root (or the source tree)."""
@@ -59,10 +60,8 @@ print("RFC_ENV " + json.dumps(out))
 REQUIRED = ("numpy", "mujoco", "torch")
 MIN_PYTHON = (3, 10)
 """The engine's dataclasses use `X | None` annotations, evaluated at import from 3.10 on."""
-PINS = {"mujoco": "3.3.7", "torch": "2.13.0", "numpy": "1.26.4"}
-"""The versions the engine is tested with (requirements.txt)."""
-RAY_PIN = {"ray": "2.61.0"}
-"""The optional Ray extra (requirements-ray.txt): installed too when a Ray Cluster is set."""
+PINS = pins_for((3, 11))
+"""The versions of the project's own 3.11 venv (requirements.txt); a 3.13 one has numpy 2.3.5."""
 
 _check_cache = {}
 
@@ -119,13 +118,6 @@ def project_venv_python(root=ENGINE_ROOT):
         if os.path.isfile(path):
             return path
     return None
-
-
-def venv_python(venv_dir):
-    """The interpreter inside a virtual environment folder."""
-    if os.name == "nt":
-        return os.path.join(venv_dir, "Scripts", "python.exe")
-    return os.path.join(venv_dir, "bin", "python")
 
 
 def usable_interpreter(user_path="", installed_venv=None):

@@ -24,7 +24,11 @@ def test_check_and_install_environment(tmp_path):
     out = run_script("check_env.py", wheels, user_dir=tmp_path, timeout=300)
     assert not out["bogus"]["ok"] and "not an executable" in out["bogus"]["message"]
     assert any("Install training environment" in line for line in out["bogus"]["lines"]), "says how to fix it"
-    assert out["auto"]["ok"] and out["auto"]["how"] == "Blender's own Python"
+    if out["blender_has_engine"]:
+        assert out["auto"]["ok"] and out["auto"]["how"] == "Blender's own Python"
+    else:  # found elsewhere (the installed environment, the project's .venv), or the report says how to fix it
+        assert out["auto"]["how"] != "Blender's own Python"
+        assert out["auto"]["ok"] or any("Install training environment" in line for line in out["auto"]["lines"])
     assert out["online_access"] is False  # the bpy module runs with online access off
     assert out["refused"][0] == ["CANCELLED"] and "Online access is disabled" in out["refused"][1]
     assert not out["venv_after_refusal"]
@@ -33,6 +37,15 @@ def test_check_and_install_environment(tmp_path):
     check = out["venv_check"]
     assert not check["ok"] and check["missing"] == ["numpy", "mujoco", "torch"]
     assert "lacks numpy, mujoco, torch" in check["message"] and "mujoco==3.3.7" in check["message"]
-    assert out["commands"][-3:] == ["mujoco==3.3.7", "torch==2.13.0", "numpy==1.26.4"]
-    assert out["commands_ray"][-4:] == ["mujoco==3.3.7", "torch==2.13.0", "numpy==1.26.4", "ray==2.61.0"]
-    assert ["--no-index", "--find-links", "/w"] == out["commands"][5:8] and "--dry-run" in out["commands"]
+    # the plan for Blender's own Python: numpy 2 on 3.13 (5.1+), the CPU torch on Linux; the preferences say why
+    plan, numpy = out["plan"], "1.26.4" if out["python"] == [3, 11] else "2.3.5"
+    assert plan["pins"] == {"mujoco": "3.3.7", "torch": "2.13.0", "numpy": numpy}
+    assert plan["torch_index"] == "https://download.pytorch.org/whl/cpu"
+    assert out["plan_lines"] == plan["reasons"] and "CPU index" in plan["reasons"][-1]
+    assert out["plan_ray"]["pins"]["ray"] == "2.61.0"
+    assert set(plan["reasons"]) <= set(out["prefs_labels"]), "the preferences show what was chosen and why"
+    assert "Tested with Blender 4.2, 4.5, 5.0, 5.3" in out["prefs_labels"]
+    assert out["failed"][0] == ["CANCELLED"] and out["failed_state"] == "failed"
+    assert out["failed"][1].strip() == ("Error: Install failed: rfc_tiny_pkg==0.2: no wheel of it for Python %d.%d on "
+                                        "this platform" % tuple(out["python"]))
+    assert out["user_dir_after_failure"] == ["jobs", "venv"], "the failed re-install left the working environment alone"

@@ -2,12 +2,16 @@
 without online access and installs from a local wheel folder into the extension's user folder.
 
 usage: python check_env.py WHEEL_DIR
+Also: the plan for Blender's own Python (pins, torch index, why) as the preferences draw it,
+and a failing re-install (one line, the working environment kept).
 """
 import os
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import common
+from check_train import StubLayout
 
 
 def call(op, **kwargs):
@@ -28,6 +32,7 @@ def main(wheel_dir):
     out["bogus"] = prefs.check_environment()
     prefs.FALLBACK.python_path = ""
     out["auto"] = prefs.check_environment()
+    out["blender_has_engine"] = jobs.check_interpreter(sys.executable)["ok"]  # bpy 5.1+ (Python 3.13): no torch
     assert bpy.ops.rfc.check_environment() == {"FINISHED"}
     out["refused"] = call(bpy.ops.rfc.install_environment)
     out["venv_after_refusal"] = os.path.exists(prefs.venv_dir())
@@ -41,10 +46,19 @@ def main(wheel_dir):
     out["tiny_value"] = proc.stdout.strip()
     prefs.FALLBACK.python_path = venv_py
     out["venv_check"] = prefs.check_environment()
-    out["commands"] = prefs.install_commands("/v", wheel_dir="/w", dry_run=True)[1]
+    out["python"] = list(sys.version_info[:2])
+    out["plan"] = prefs.install_plan()
+    out["plan_lines"] = prefs.plan_lines()
+    calls = []
+    prefs.RFCPreferences.draw(SimpleNamespace(layout=StubLayout(calls)), bpy.context)
+    out["prefs_labels"] = [text for name, text in calls if name == "label"]
     prefs.FALLBACK.ray_address = "auto"
-    out["commands_ray"] = prefs.install_commands("/v", dry_run=True)[1]
+    out["plan_ray"] = prefs.install_plan()
     prefs.FALLBACK.ray_address = ""
+    # A failing install (the pin's wheel is not in the folder): one line naming it, nothing left.
+    out["failed"] = call(bpy.ops.rfc.install_environment, packages="rfc_tiny_pkg==0.2")
+    out["failed_state"] = prefs.INSTALL["state"]
+    out["user_dir_after_failure"] = sorted(os.listdir(os.path.dirname(prefs.venv_dir())))
     common.result(**out)
 
 

@@ -6,7 +6,6 @@ usage: python check_synth_ui.py WORKDIR CLIP.bvh CLIP.bvh [CLIP.bvh ...]   (clip
 import json
 import math
 import os
-import sys
 import time
 from types import SimpleNamespace
 
@@ -28,7 +27,7 @@ def main(workdir, *clips):
     from rfc_blender.ui import panel
 
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
-    prefs.FALLBACK.python_path = sys.executable
+    prefs.FALLBACK.python_path = common.TRAIN_PYTHON
     arms = []
     for k, clip in enumerate(clips):
         assert bpy.ops.rfc.import_bvh(filepath=clip, mannequin=k == 0) == {"FINISHED"}
