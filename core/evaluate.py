@@ -3,7 +3,7 @@
     result, metrics = evaluate_job("jobs/ballet")
 result.npz (per 30 Hz frame): qpos (F, nq), body_pos (F, B, 3), body_quat (F, B, 4),
 ref_body_pos (F, B, 3), residual_force (F, M, 3) world N, residual_point (F, M, 3) world m,
-foot_contact (F, 2) bool, body_names, fps. metrics.json: the metric names of DESIGN.md.
+foot_contact (F, 2) bool, foot_height (F, 2) m, body_names, fps. metrics.json: the metric names of DESIGN.md.
 """
 import os
 
@@ -17,7 +17,8 @@ CONTACT_HEIGHT_M = 0.02
 class Recorder:
     """Per-frame record of env `i`: qpos, body poses, residual forces, foot contacts, penetration."""
 
-    FIELDS = ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "penetration")
+    FIELDS = ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "foot_height",
+              "penetration")
 
     def __init__(self, env, i=0):
         self.env, self.data = env, env.datas[i]
@@ -45,12 +46,21 @@ class Recorder:
                 touching.add(int(env.model.geom_bodyid[other]))
                 depth = max(depth, -float(c.dist))
         rows["foot_contact"].append([f in touching for f in self.feet])
+        rows["foot_height"].append(foot_heights(env.model, data, self.feet))
         rows["penetration"].append(depth)
 
     def arrays(self):
         out = {k: np.array(v) for k, v in self.rows.items()}
         out["foot_index"] = np.array(self.foot_index, dtype=int)
         return out
+
+
+def foot_heights(model, data, feet):
+    """(len(feet),) lowest world z (m) of each foot body's collision shapes, after kinematics:
+    the gait figures' stance (core.synthesis.gait), the same for simulation and mocap."""
+    from .reference import lowest_geom_z
+
+    return [lowest_geom_z(model, data, [f]) for f in feet]
 
 
 def policy_action(policy, obs):

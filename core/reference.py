@@ -202,9 +202,10 @@ def clip_qpos(clip, humanoid):
     return qpos
 
 
-def lowest_geom_z(model, data):
-    """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics."""
-    g = np.flatnonzero(model.geom_bodyid != 0)
+def lowest_geom_z(model, data, bodies=None):
+    """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics;
+    bodies: only the shapes of these body ids."""
+    g = np.flatnonzero(model.geom_bodyid != 0 if bodies is None else np.isin(model.geom_bodyid, list(bodies)))
     size, centre = model.geom_size[g], data.geom_xpos[g]
     zrow = data.geom_xmat[g][:, 6:9]  # third row of each rotation: world z of the local axes
     kind = model.geom_type[g]

@@ -5,7 +5,7 @@ import pytest
 
 from core.kinematic.poses import yaw_quat
 from core.rotations import quat_mul
-from core.synthesis.gait import gait_figures, moving_pairs
+from core.synthesis.gait import FIGURES, foot_sides, gait_figures, moving_pairs
 
 
 def circle_walk(frames=301, fps=30.0, speed=1.2, radius=3.0, restart_at=None):
@@ -44,5 +44,40 @@ def test_a_restart_is_not_motion():
     assert list(moving_pairs(5, [2])) == [True, True, False, True]
     assert moving_pairs(3, [2]).all(), "a restart after the last frame spans no pair"
     still = circle_walk(frames=2, restart_at=0)
-    assert gait_figures(still) == {"speed_m_s": 0.0, "net_turn_rad_s": 0.0, "yaw_rate_rad_s": 0.0,
-                                   "foot_skating_m_s": 0.0}
+    assert gait_figures(still) == dict.fromkeys(FIGURES, 0.0)
+
+
+def test_stance_from_foot_heights_names_the_feet():
+    run = circle_walk()
+    del run["foot_contact"]
+    h = np.full((run["qpos"].shape[0], 2), 0.3)
+    h[:, 0] = 0.005  # foot 0 always down; foot 1 down in the first third of the frames
+    h[:100, 1] = 0.01
+    run.update(foot_height=h, body_names=["RightFoot", "LeftFoot"])
+    fig = gait_figures(run)
+    assert fig["stance_right_pct"] == pytest.approx(100.0)
+    assert fig["stance_left_pct"] == pytest.approx(100.0 * 100 / 301)
+    assert fig["foot_skating_m_s"] == pytest.approx(
+        (0.05 * 300 + 5.0 * 99) / 399, rel=1e-6), "both feet count while down"
+
+
+def test_foot_sides():
+    assert foot_sides(["lFoot", "rFoot", "LeftFoot", "Foot_R", "l_ankle", "foot"]) == [
+        "left", "right", "left", "right", "left", None]
+
+
+def test_clip_gait_of_cmu_walks_on_the_humanoid():
+    """The mocap ruler (core gait) on real CMU walks: their speed, straight path, and both
+    feet standing about as often (the feet are built from frames where each is flat)."""
+    from core.kinematic.dataset import load_clips
+    from core.synthesis.gait import clip_run
+    from conftest import ROOT
+
+    paths = [ROOT / "models" / "cmu_locomotion" / "clips" / f"35_0{k}.bvh" for k in (1, 2)]
+    data = load_clips(paths, None, 30.0)
+    figs = [gait_figures(clip_run(data.humanoid, q, data.fps)) for q in data.qpos]
+    for f in figs:
+        assert 1.0 < f["speed_m_s"] < 1.4
+        assert abs(f["net_turn_rad_s"]) < 0.1
+        assert 40 < f["stance_left_pct"] < 80 and 25 < f["stance_right_pct"] < 80
+        assert f["foot_skating_m_s"] < 0.5

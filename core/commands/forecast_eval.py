@@ -25,16 +25,17 @@ def run(args):
     from ..cli import CommandError
     from ..kinematic.dataset import dataset_humanoid, expand_clips, load_clips
     from ..kinematic.evaluate import compare, format_table
-    from ..kinematic.models import load_forecaster
+    from ..kinematic.models import clip_paths, load_forecaster
 
     from ..jobs.files import read_json
     from ..synthesis.forecast import dual_label, physics_forecaster
+    from ..synthesis.job import load_dual_job
 
     torch.set_num_threads(1)
     dual_dirs = [d for d in args.dirs if "kinematic" in (read_json(os.path.join(d, "config.json"), {}) or {})]
     kin_dirs = [d for d in args.dirs if d not in dual_dirs]
     for d in dual_dirs:  # a dual job brings its own kinematic policy into the table
-        k = read_json(os.path.join(d, "config.json"))["kinematic"]
+        k = load_dual_job(d).kinematic_dir
         if all(os.path.abspath(k) != os.path.abspath(x) for x in kin_dirs):
             kin_dirs.append(k)
     if not kin_dirs:
@@ -57,7 +58,7 @@ def run(args):
         dropped = [p for p in paths if os.path.basename(p) in trained]
         paths = [p for p in paths if os.path.basename(p) not in trained]
     else:
-        paths, dropped = list(first["test_paths"]), []
+        paths, dropped = clip_paths(models[0][1], held_out=True), []
     if not paths:
         raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
     trained_on = models[0][1].meta["job"]["data"]
@@ -65,7 +66,7 @@ def run(args):
     align = trained_on.get("align_hinges", False)
     data = load_clips(paths, args.asf, trained_on["fps"], signature=first["signature"],
                       repair=trained_on.get("repair", False), align=align,
-                      humanoid=dataset_humanoid(trained_on, first["signature"]) if align else None)
+                      humanoid=dataset_humanoid(trained_on, first["signature"], models[0][1].job_dir) if align else None)
     rows, info = compare(models, data, args.samples, args.stride, args.seed, dropped, physics)
     if args.json:
         print(json.dumps({"rows": rows, "info": info}, sort_keys=True))

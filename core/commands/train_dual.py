@@ -9,7 +9,8 @@ def add_parser(subparsers):
     p = subparsers.add_parser("train-dual", help="train the control policy of dual-policy control (Alg. 1)",
                               description="Train an RFC policy that tracks a kinematic policy's forecasts from "
                                           "the simulated past (n segments per episode).")
-    p.add_argument("config", nargs="?", help="job config JSON (see core/synthesis/job.py)")
+    p.add_argument("config", nargs="?", help="job config JSON (see core/synthesis/job.py; a relative "
+                                             "'kinematic' in it is taken from --job-dir)")
     p.add_argument("--kinematic", help="a trained kinematic policy's job dir (python -m core train-kinematic)")
     p.add_argument("--mode", choices=("off", "implicit", "explicit"))
     p.add_argument("--segments", type=int, help="forecasts per training episode (default 5)")
@@ -63,7 +64,8 @@ def run(args):
     if args.seed is not None:
         raw["seed"] = args.seed
         raw["ppo"] = {**(raw.get("ppo") or {}), "seed": args.seed}
-    job = resolve_dual(raw, saved=from_saved)
+    # a relative "kinematic" in a config is from the job folder, and stays relative (the flag's is from here)
+    job = resolve_dual(raw, saved=from_saved, job_dir=args.job_dir)
     problem = build_dual(job)
     os.makedirs(args.job_dir, exist_ok=True)
     write_json(saved, job.to_dict())

@@ -10,7 +10,8 @@ def add_parser(subparsers):
                                           "--resume continues the numbering.")
     p.add_argument("--clips", nargs="+", help="motion files or glob patterns (one skeleton)")
     p.add_argument("--asf", help="ASF skeleton of .amc clips")
-    p.add_argument("--config", help="job config JSON (core.kinematic.models.KinematicJobConfig); flags override it")
+    p.add_argument("--config", help="job config JSON (core.kinematic.models.KinematicJobConfig; relative clip "
+                                    "paths in it are from --job-dir); flags override it")
     p.add_argument("--model", choices=("cvae", "erd", "aclstm"), help="forecaster (default cvae)")
     p.add_argument("--minutes", type=float, help="budget in minutes of training")
     p.add_argument("--iterations", type=int, help="budget in iterations (each steps_per_iteration gradient steps)")
@@ -62,7 +63,7 @@ def run(args):
     from ..config_util import ConfigError, from_dict, to_dict
     from ..jobs import Budget
     from ..jobs.files import write_json
-    from ..kinematic.dataset import load_clips
+    from ..kinematic.dataset import job_relative, load_clips
     from ..kinematic.models import KinematicJobConfig
     from ..kinematic.train import train_kinematic
 
@@ -72,8 +73,10 @@ def run(args):
         raise ConfigError("set a budget: --minutes, --iterations or --windows")
     budget = from_dict(Budget, budget_raw)
     job = from_dict(KinematicJobConfig, raw)
-    # every clip checked before the job dir is touched
-    data = load_clips(job.data.clips, job.data.asf, job.data.fps, repair=job.data.repair,
+    # every clip checked before the job dir is touched; relative clip paths in a config are
+    # from the job folder, and stay relative in it (a model folder that moves with its clips)
+    asf = job_relative([job.data.asf], args.job_dir)[0] if job.data.asf else None
+    data = load_clips(job_relative(job.data.clips, args.job_dir), asf, job.data.fps, repair=job.data.repair,
                       align=job.data.align_hinges)
     os.makedirs(args.job_dir, exist_ok=True)
     write_json(os.path.join(args.job_dir, "config.json"), dict(to_dict(job), budget=to_dict(budget)))

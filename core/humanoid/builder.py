@@ -46,6 +46,20 @@ def standing_height(clip, samples=30):
     return max(clip.height_m(int(f)) for f in sample_frames(clip.frames, samples))
 
 
+def flat_foot_rotations(clip, samples=60):
+    """(joints, 3, 3) world rotation of each joint in the sampled frame where that joint is
+    lowest: where a foot is flat on the floor (its ankle is highest at a toe-off), whatever the
+    first frame shows. From the first frame, a CMU walk (35_01) starting at the left foot's
+    toe-off got a left sole 15 cm deep and 9 cm long against the right's 7 cm and 18 cm, and
+    its data stood on the left foot 73 % of the time and on the right 19 %."""
+    from ..mocap.convert import sample_frames, subclip
+
+    frames = sample_frames(clip.frames, samples)
+    rot, pos = subclip(clip, frames).global_transforms()
+    lowest = np.argmin(pos[..., 2], axis=0)
+    return rot[lowest, np.arange(rot.shape[1])]
+
+
 def build_spec(clip, config=None):
     """(MjSpec, plan, preset name) for a clip in metres, z up. Raises NotAHumanoidError."""
     config = config or HumanoidConfig()
@@ -53,8 +67,8 @@ def build_spec(clip, config=None):
     skel = clip.skeleton
     rest = skel.rest_positions()
     from ..mocap.convert import subclip
-    rot0, pos0 = subclip(clip, [0]).global_transforms()
-    rot0 = rot0[0]
+    pos0 = subclip(clip, [0]).global_transforms()[1]
+    rot0 = flat_foot_rotations(clip)
     height = standing_height(clip)
 
     spec = mujoco.MjSpec()

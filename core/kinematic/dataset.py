@@ -36,7 +36,8 @@ class DataConfig:
     """Which clips, how they are split and cut into windows."""
 
     clips: tuple = ()
-    """Motion files (.bvh, .amc, exported .npz) of one skeleton; absolute paths."""
+    """Motion files (.bvh, .amc, exported .npz) of one skeleton: absolute paths, or paths
+    relative to the job folder (a model and its clips that move together, models/)."""
     asf: str | None = None
     """ASF skeleton for .amc clips (None: found beside each AMC)."""
     fps: float = 30.0
@@ -75,6 +76,13 @@ def expand_clips(patterns):
     if not out:
         raise DatasetError(f"no clip files in {list(patterns)}")
     return tuple(sorted(out))
+
+
+def job_relative(paths, job_dir):
+    """`paths` with the relative ones taken from `job_dir` (a job's config may name its clips
+    relative to its own folder, so a shipped model and its clips move together; absolute
+    paths are kept)."""
+    return [p if os.path.isabs(p) else os.path.normpath(os.path.join(job_dir, p)) for p in paths]
 
 
 def skeleton_signature(skel):
@@ -176,11 +184,11 @@ def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=
     return ClipData(list(paths), names, out_q, out_f, humanoid, signature, float(fps), repairs)
 
 
-def dataset_humanoid(data, signature=None):
+def dataset_humanoid(data, signature=None, job_dir="."):
     """The humanoid a trained model's clips were converted to, before its ranges widened:
-    built from the first of its clips (`data`: the job's data section as a dict), so that
-    other clips align to the same whole turns (align_to_humanoid)."""
-    first = expand_clips(data["clips"])[0]
+    built from the first of its clips (`data`: the job's data section as a dict, its relative
+    paths from `job_dir`), so that other clips align to the same whole turns (align_to_humanoid)."""
+    first = expand_clips(job_relative(data["clips"], job_dir))[0]
     return load_clips([first], data.get("asf"), data.get("fps", 30.0), signature=signature,
                       repair=data.get("repair", False), align=False).humanoid
 

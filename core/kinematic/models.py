@@ -73,8 +73,10 @@ def make_model(job, dim):
 class Forecaster:
     """A trained model with its normalizer: features in, features out (numpy, float32)."""
 
-    def __init__(self, model, normalizer, meta, name):
+    def __init__(self, model, normalizer, meta, name, job_dir="."):
         self.model, self.normalizer, self.meta, self.name = model.eval(), normalizer, meta, name
+        self.job_dir = str(job_dir)
+        """The folder of its model.pt: relative clip paths in meta["job"]["data"] are from here."""
         self.past, self.future = model.past, model.future
         self.stochastic = bool(model.stochastic)
         self.layout = PoseLayout.for_dim(model.dim)
@@ -117,7 +119,20 @@ def load_forecaster(path):
     job = config_util.from_dict(KinematicJobConfig, meta["job"])
     model = make_model(job, meta["dim"])
     model.load_state_dict(d["model"])
-    return Forecaster(model, Normalizer.from_state_dict(d["normalizer"]), meta, name=job.model)
+    return Forecaster(model, Normalizer.from_state_dict(d["normalizer"]), meta, name=job.model,
+                      job_dir=path.parent.resolve())
+
+
+def clip_paths(forecaster, held_out=False):
+    """The absolute, sorted paths of a trained forecaster's clips (its job's data.clips, the
+    relative ones from its folder); held_out: only those its clip-disjoint split kept out of training."""
+    from .dataset import expand_clips, job_relative
+
+    paths = expand_clips(job_relative(forecaster.meta["job"]["data"]["clips"], forecaster.job_dir))
+    if not held_out:
+        return paths
+    train = set(forecaster.meta.get("train_clips") or ())
+    return [p for p in paths if pathlib.Path(p).name not in train]
 
 
 def forecast_qpos(forecaster, past_qpos, n_samples=1, seed=0):

@@ -1,13 +1,30 @@
-"""How a synthesized character walks, from its root and feet: the figures that show a crowd's
-defects (shuffling, walking in circles, skating feet) that falls and speed alone do not.
+"""How a character walks, from its root and feet: the figures that show a crowd's defects
+(shuffling, walking in circles, skating feet, limping) that falls and speed alone do not.
+One ruler for synthesis results and for the mocap clips they learned from (`clip_run`), so
+every target can be set relative to the data.
 
 A synthesis result restarts after each fall (`restart_frames`); the jump across a restart is
 not motion, so the frame pairs that span one are left out of every figure.
+
+Stance: a foot is on the floor when the lowest point of its collision shapes is within
+STANCE_HEIGHT_M of the floor. The floor is the median height of the lower foot (in walking and
+running a foot is down in most frames), for simulation and mocap alike: the simulated floor
+is z = 0 but mocap has no floor of its own, and one rule for both keeps them comparable.
+Results without `foot_height` (older ones) fall back to the simulator's foot contacts.
 """
+import re
+
 import numpy as np
 
 from ..evaluate import foot_skating
 from ..kinematic.poses import heading
+
+STANCE_HEIGHT_M = 0.02
+"""A foot within this height of the floor stands on it (as core.evaluate.CONTACT_HEIGHT_M). On
+CMU walks 1, 2 and 3 cm give stance 50 / 60 / 70 % and skating 0.24 / 0.35 / 0.60 m/s: a
+looser ruler counts a foot coming down or rolling off as standing."""
+FIGURES = ("speed_m_s", "net_turn_rad_s", "yaw_rate_rad_s", "foot_skating_m_s", "stance_left_pct",
+           "stance_right_pct")
 
 
 def moving_pairs(frames, restart_frames):
@@ -18,22 +35,79 @@ def moving_pairs(frames, restart_frames):
     return ok
 
 
+def foot_sides(names):
+    """'left' / 'right' / None per foot name: lFoot, LeftFoot, Foot_L, l_foot, left_ankle..."""
+    def side(n):
+        for s, letter in (("left", "l"), ("right", "r")):
+            if re.search(s, n, re.I) or re.match(rf"{letter}[A-Z_]", n) or re.search(rf"[_.]{letter}$", n, re.I):
+                return s
+        return None
+    return [side(str(n)) for n in names]
+
+
+def stance(run):
+    """(F, n_feet) bool: each foot on the floor (see the module docstring)."""
+    if "foot_height" not in run:
+        return np.asarray(run["foot_contact"], dtype=bool)
+    h = np.asarray(run["foot_height"], float)
+    floor = float(np.median(h.min(axis=1)))
+    return h < floor + STANCE_HEIGHT_M
+
+
 def gait_figures(run):
-    """{speed_m_s, net_turn_rad_s, yaw_rate_rad_s, foot_skating_m_s} of a synthesis result.
+    """{FIGURES} of a synthesis result (or a clip's `clip_run`).
 
     speed: mean horizontal root speed; net_turn: signed mean turning (+ is to the left, about
     world z); yaw_rate: median |turning| per frame pair (jitter shows here, not in the net);
-    foot_skating: mean horizontal speed of a foot that touches the floor in both frames.
+    foot_skating: mean horizontal speed of a foot that stands in both frames; stance_left /
+    right_pct: % of frames each foot stands (the feet found by name, else the first is "left").
     """
     qpos, fps = run["qpos"], float(run["fps"])
     ok = moving_pairs(qpos.shape[0], run.get("restart_frames", ()))
     if not ok.any():
-        return {"speed_m_s": 0.0, "net_turn_rad_s": 0.0, "yaw_rate_rad_s": 0.0, "foot_skating_m_s": 0.0}
+        return dict.fromkeys(FIGURES, 0.0)
     speed = np.linalg.norm(np.diff(qpos[:, :2], axis=0), axis=1)[ok] * fps
     # The twist about world z: well defined whatever the root frame's axes are (Bandai's x
     # points up the spine), as long as the body is not upside down.
     quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
     turn = np.angle(np.exp(1j * np.diff(heading(quat))))[ok] * fps  # wrapped to (-pi, pi]
-    skate = foot_skating(run, fps, pairs=ok)
+    down = stance(run)
+    skate = foot_skating(dict(run, foot_contact=down), fps, pairs=ok)
+    frames = np.concatenate([ok, [True]])  # a frame counts unless it ends before a restart's jump
+    pct = 100.0 * down[frames].mean(axis=0)
+    names = [run["body_names"][i] for i in run["foot_index"]] if "body_names" in run else [None] * len(pct)
+    sides = foot_sides(names)
+    left = sides.index("left") if "left" in sides else 0
+    right = sides.index("right") if "right" in sides else min(1, len(pct) - 1)
     return {"speed_m_s": float(speed.mean()), "net_turn_rad_s": float(turn.mean()),
-            "yaw_rate_rad_s": float(np.median(np.abs(turn))), "foot_skating_m_s": skate}
+            "yaw_rate_rad_s": float(np.median(np.abs(turn))), "foot_skating_m_s": skate,
+            "stance_left_pct": float(pct[left]), "stance_right_pct": float(pct[right])}
+
+
+def clip_run(humanoid, qpos, fps):
+    """A mocap clip in the layout gait_figures reads (qpos (F, nq) of the humanoid, as
+    core.kinematic.dataset.load_clips gives): body positions and foot heights by kinematics."""
+    import mujoco
+
+    from ..evaluate import foot_heights
+
+    model, data = humanoid.model, mujoco.MjData(humanoid.model)
+    plan = humanoid.plan
+    foot_index = [k for k, p in enumerate(plan) if p.role == "foot"]
+    feet = [int(humanoid.body_ids[k]) for k in foot_index]
+    body_pos, heights = [], []
+    for q in np.asarray(qpos, float):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        body_pos.append(data.xpos[humanoid.body_ids].copy())
+        heights.append(foot_heights(model, data, feet))
+    return {"qpos": np.asarray(qpos, float), "fps": float(fps), "body_pos": np.array(body_pos),
+            "foot_height": np.array(heights), "foot_index": np.array(foot_index, dtype=int),
+            "body_names": [p.name for p in plan]}
+
+
+def pooled(figures, weights):
+    """Weighted mean of per-run figure dicts (e.g. clips by frame count); the yaw rate too
+    (a mean of per-clip medians)."""
+    w = np.asarray(weights, float) / np.sum(weights)
+    return {k: float(sum(wi * f[k] for wi, f in zip(w, figures))) for k in FIGURES}

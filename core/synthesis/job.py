@@ -5,7 +5,9 @@ Config JSON (unknown keys are errors):
      "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0,
      "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null}}
      (core.sampling; no section: one worker process per env.num_threads when 2 or more)
-The clips, their skeleton and the train/test split are the kinematic model's.
+The clips, their skeleton and the train/test split are the kinematic model's. A relative
+`kinematic` is taken from the job folder and kept relative in its config.json, so a model
+folder holding both jobs (models/cmu_locomotion/) can move as a whole.
 """
 import dataclasses
 import functools
@@ -47,10 +49,17 @@ class DualJob(JobMethods):
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
 
+    @property
+    def kinematic_dir(self):
+        """The kinematic job's folder, absolute (`kinematic` as written may be relative to the
+        job folder, `job_dir`: set by resolve_dual, not part of the config)."""
+        return os.path.normpath(os.path.join(getattr(self, "job_dir", None) or os.getcwd(), self.kinematic))
 
-def resolve_dual(raw, saved=False):
+
+def resolve_dual(raw, saved=False, job_dir=None):
     """A DualJob from a config dict; saved: it is a job folder's config.json, whose missing keys
-    mean what they meant when it was written."""
+    mean what they meant when it was written; job_dir: the folder a relative `kinematic` is
+    from (None: the working directory, made absolute)."""
     if not isinstance(raw, dict):
         raise ConfigError("the dual-policy job config must be a JSON object")
     unknown = sorted(set(raw) - TOP_KEYS)
@@ -64,20 +73,22 @@ def resolve_dual(raw, saved=False):
     env = dict(raw.get("env") or {})
     env.setdefault("implicit_yaw_torque", True if saved else DUAL_IMPLICIT_YAW_TORQUE)
     env = from_dict(EnvConfig, env, "env")
-    return DualJob(kinematic=os.path.abspath(raw["kinematic"]), segments=int(raw.get("segments", 5)),
-                   env=env,
-                   reward_preset=raw.get("reward_preset", DUAL_REWARD_PRESET),
-                   reward=reward_config(raw.get("reward_preset", DUAL_REWARD_PRESET), **(raw.get("reward") or {})),
-                   ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
-                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
-                   sampler=sampler_from_config(raw.get("sampler"), env))
+    kinematic = raw["kinematic"] if job_dir else os.path.abspath(raw["kinematic"])
+    job = DualJob(kinematic=kinematic, segments=int(raw.get("segments", 5)), env=env,
+                  reward_preset=raw.get("reward_preset", DUAL_REWARD_PRESET),
+                  reward=reward_config(raw.get("reward_preset", DUAL_REWARD_PRESET), **(raw.get("reward") or {})),
+                  ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
+                  budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
+                  sampler=sampler_from_config(raw.get("sampler"), env))
+    job.job_dir = os.path.abspath(job_dir) if job_dir else None
+    return job
 
 
 def load_dual_job(job_dir):
     """The DualJob of a train-dual job folder (its config.json)."""
     from ..jobs.files import read_json
 
-    return resolve_dual(read_json(os.path.join(job_dir, "config.json")), saved=True)
+    return resolve_dual(read_json(os.path.join(job_dir, "config.json")), saved=True, job_dir=job_dir)
 
 
 @dataclasses.dataclass
@@ -105,12 +116,13 @@ def floor_lift(humanoid, clips):
 
 def build_dual(job):
     """The humanoid, clips (the kinematic model's), split, forecaster and floor lift of a job."""
-    from ..kinematic.dataset import expand_clips, load_clips
-    from ..kinematic.models import load_forecaster
+    from ..kinematic.dataset import job_relative, load_clips
+    from ..kinematic.models import clip_paths, load_forecaster
 
-    fc = load_forecaster(job.kinematic)
+    fc = load_forecaster(job.kinematic_dir)
     d = fc.meta["job"]["data"]
-    clips = load_clips(expand_clips(d["clips"]), d.get("asf"), d.get("fps", 30.0), signature=fc.meta.get("signature"),
+    asf = job_relative([d["asf"]], fc.job_dir)[0] if d.get("asf") else None
+    clips = load_clips(clip_paths(fc), asf, d.get("fps", 30.0), signature=fc.meta.get("signature"),
                        repair=d.get("repair", False), align=d.get("align_hinges", False))
     # ^ the clips as the model saw them (older models: unrepaired, unaligned)
     train_names = set(fc.meta.get("train_clips") or clips.names)

@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# Train, continue and snapshot the bundled motion synthesizer (README.md beside this file).
+#
+#   models/cmu_locomotion/train.sh start      restore the live jobs if missing, train in the background
+#   models/cmu_locomotion/train.sh run        the same in the foreground
+#   models/cmu_locomotion/train.sh snapshot   copy what synthesis and resume need into this folder
+#   models/cmu_locomotion/train.sh status     the live jobs' last progress lines
+#
+# The live job folders are $LIVE/{clips,kinematic,control} (default ../rfc_jobs/cmu_locomotion
+# beside the repository: outside any repo, so logs and temporary files never get committed).
+# When $LIVE has no kinematic model (a new machine), it is restored from this folder's
+# snapshot, and the control policy resumes from the snapshot's checkpoint; with no snapshot
+# at all both stages start from scratch. Budgets are totals over every resume:
+# KINEMATIC_MINUTES (CVAE, default 10) and CONTROL_MINUTES (default 600).
+# Training runs at nice 10 with one sampling worker, so other work keeps a core.
+set -euo pipefail
+
+HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+REPO="$(cd "$HERE/../.." && pwd)"
+LIVE="${LIVE:-$(dirname "$REPO")/rfc_jobs/cmu_locomotion}"
+PY="${PY:-$REPO/.venv/bin/python}"
+KINEMATIC_MINUTES="${KINEMATIC_MINUTES:-10}"
+CONTROL_MINUTES="${CONTROL_MINUTES:-600}"
+core() { (cd "$REPO" && nice -n 10 "$PY" -m core "$@"); }
+
+restore() {
+  mkdir -p "$LIVE"
+  if [ ! -d "$LIVE/clips" ]; then cp -r "$HERE/clips" "$LIVE/clips"; fi
+  for stage in kinematic control; do
+    if [ ! -e "$LIVE/$stage/config.json" ] && [ -e "$HERE/$stage/config.json" ]; then
+      echo "restoring $LIVE/$stage from $HERE/$stage"
+      cp -r "$HERE/$stage" "$LIVE/$stage"
+    fi
+  done
+}
+
+train() {
+  restore
+  if [ ! -e "$LIVE/kinematic/model.pt" ]; then
+    if [ -e "$LIVE/kinematic/checkpoint.pt" ]; then
+      core train-kinematic --resume --job-dir "$LIVE/kinematic" --minutes "$KINEMATIC_MINUTES" --threads 1
+    else
+      core train-kinematic --config "$HERE/kinematic_config.json" --job-dir "$LIVE/kinematic" \
+        --minutes "$KINEMATIC_MINUTES" --threads 1
+    fi
+  fi
+  if [ -e "$LIVE/control/checkpoint.pt" ]; then
+    core train-dual --resume --job-dir "$LIVE/control" --minutes "$CONTROL_MINUTES"
+  else
+    # a relative "kinematic" in the config is from the job folder: ../kinematic
+    core train-dual "$HERE/control_config.json" --job-dir "$LIVE/control" --minutes "$CONTROL_MINUTES"
+  fi
+}
+
+snapshot() {
+  local ckpt=()
+  # a finished CVAE is not resumed: its 7 MB optimizer checkpoint stays behind
+  if grep -q '"state": "done"' "$LIVE/kinematic/status.json" 2>/dev/null; then ckpt=(--no-checkpoint); fi
+  core snapshot "$LIVE/kinematic" "$HERE/kinematic" "${ckpt[@]}"
+  core snapshot "$LIVE/control" "$HERE/control"
+  du -sh "$HERE"
+}
+
+case "${1:-}" in
+  run) train ;;
+  start)
+    mkdir -p "$LIVE"
+    nohup "$0" run >>"$LIVE/train.log" 2>&1 &
+    echo $! >"$LIVE/train.pid"
+    echo "training in the background: pid $(cat "$LIVE/train.pid"), log $LIVE/train.log" ;;
+  snapshot) snapshot ;;
+  status)
+    for stage in kinematic control; do
+      echo "== $stage"; tail -n 1 "$LIVE/$stage/progress.jsonl" 2>/dev/null | cut -c1-300 || true
+    done ;;
+  *) sed -n 2,15p "$0"; exit 2 ;;
+esac
