@@ -195,9 +195,10 @@ def progress_line(info, rec):
 
 # ---------------------------------------------------------------------------- synthesis runs
 
-def result_path(job_dir, seed, seconds, tag=""):
-    """Where the synthesis of (seed, seconds) goes: JOB/synth/[tag_]seed<N>_<S>s.npz."""
-    folder = os.path.join(os.path.abspath(job_dir), "synth")
+def result_path(job_dir, seed, seconds, tag="", out_dir=None):
+    """Where the synthesis of (seed, seconds) goes: JOB/synth/[tag_]seed<N>_<S>s.npz, or in
+    out_dir (a bundled synthesizer's folder is only read: bundled.results_dir)."""
+    folder = out_dir or os.path.join(os.path.abspath(job_dir), "synth")
     os.makedirs(folder, exist_ok=True)
     return os.path.join(folder, f"{tag + '_' if tag else ''}seed{int(seed)}_{float(seconds):g}s.npz")
 
@@ -222,10 +223,10 @@ def check_trained(job_dir):
                            "(train the motion synthesizer first)")
 
 
-def synthesize(python, job_dir, seconds, seed, out=None, timeout=3600):
+def synthesize(python, job_dir, seconds, seed, out=None, timeout=3600, out_dir=None):
     """Run one synthesis (blocking); returns (result path, figures dict). Raises RuntimeError."""
     check_trained(job_dir)
-    out = out or result_path(job_dir, seed, seconds)
+    out = out or result_path(job_dir, seed, seconds, out_dir=out_dir)
     try:
         proc = subprocess.run(synthesize_command(python, job_dir, seconds, seed, out), cwd=jobs.ENGINE_ROOT,
                               env=jobs._worker_env(1), capture_output=True, text=True, timeout=timeout)
@@ -250,11 +251,11 @@ class SynthPool:
 
     TAG, ERROR_TAG = "RFC_SYNTH ", "RFC_SYNTH_ERROR "
 
-    def __init__(self, python, job_dir, tasks, workers=1, tag="", ray_address=None):
+    def __init__(self, python, job_dir, tasks, workers=1, tag="", ray_address=None, out_dir=None):
         check_trained(job_dir)
         self.python, self.job_dir, self.tag = python, os.path.abspath(job_dir), tag or "synth"
         self.ray_address = ray_address or None
-        self.tasks = [dict(index=i, seed=int(seed), seconds=float(sec), out=result_path(job_dir, seed, sec, tag),
+        self.tasks = [dict(index=i, seed=int(seed), seconds=float(sec), out=result_path(job_dir, seed, sec, tag, out_dir),
                            figures=None, error=None) for i, (seed, sec) in enumerate(tasks)]
         n = 1 if self.ray_address else max(1, min(int(workers), len(self.tasks)))
         self.workers = [{"tasks": self.tasks[w::n], "proc": None, "log": None, "offset": 0, "done": 0, "since": None}

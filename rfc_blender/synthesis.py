@@ -23,7 +23,7 @@ import time
 import bpy
 import numpy as np
 
-from . import bake, crowd_math, export, jobs, mannequin, prefs, synth_jobs, training
+from . import bake, bundled, crowd_math, export, jobs, mannequin, prefs, synth_jobs, training
 from .engine import mocap
 
 CROWD_TAG = "rfc_crowd"
@@ -105,6 +105,14 @@ def synth_meta(context):
     return {"frame_start": scene.frame_start, "key_fps": scene.render.fps / scene.render.fps_base}
 
 
+def rig_for(context, job_dir, obj, python=None):
+    """The armature to bake job_dir's synthesis onto: obj; for a bundled synthesizer, obj when
+    it has the synthesizer's skeleton, else its rig (imported into the scene when missing)."""
+    if bundled.is_bundled(job_dir):
+        return bundled.ensure_rig(context, job_dir, obj, python)[0]
+    return obj
+
+
 def check_skeleton(obj, result):
     missing = [b for b in result["body_names"] if b not in obj.data.bones]
     if missing:
@@ -115,10 +123,11 @@ def check_skeleton(obj, result):
 def bake_synthesis(context, job_dir, obj, seconds=10.0, seed=0, target="COPY", arrows=True,
                    newtons_per_metre=bake.DEFAULT_N_PER_M, python=None):
     """Synthesize `seconds` of new motion (seed) and bake it; returns (object, action, arrows, figures)."""
+    python = prefs.training_python(context, python)
+    obj = rig_for(context, job_dir, obj, python)
     if obj is None or obj.type != "ARMATURE":
         raise RuntimeError("select the armature to bake onto")
-    python = prefs.training_python(context, python)
-    out, figures = synth_jobs.synthesize(python, job_dir, seconds, seed)
+    out, figures = synth_jobs.synthesize(python, job_dir, seconds, seed, out_dir=bundled.results_dir(context, job_dir))
     dest, action, coll = bake_synthesized(context, job_dir, obj, out, seed, target, arrows, newtons_per_metre)
     figures["out"] = out
     return dest, action, coll, figures
@@ -146,12 +155,14 @@ class SynthBake:
 
     def __init__(self, context, job_dir, obj, seconds=10.0, seed=0, target="COPY", arrows=True,
                  newtons_per_metre=bake.DEFAULT_N_PER_M, python=None):
+        python = prefs.training_python(context, python)
+        obj = rig_for(context, job_dir, obj, python)
         if obj is None or obj.type != "ARMATURE":
             raise RuntimeError("select the armature to bake onto")
-        python = prefs.training_python(context, python)
         self.context, self.job_dir, self.obj, self.seconds, self.seed = context, job_dir, obj, float(seconds), int(seed)
         self.target, self.arrows, self.newtons_per_metre = target, arrows, newtons_per_metre
-        self.pool = synth_jobs.SynthPool(python, job_dir, [(self.seed, self.seconds)], workers=1)
+        self.pool = synth_jobs.SynthPool(python, job_dir, [(self.seed, self.seconds)], workers=1,
+                                         out_dir=bundled.results_dir(context, job_dir))
         self.result = None  # (object, action, arrows) once baked
         self.errors = []
         self.t0 = time.perf_counter()
@@ -239,11 +250,12 @@ class CrowdBake:
     def __init__(self, context, job_dir, rig, count, seconds, layout="grid", spacing=2.0, area=(10.0, 10.0),
                  facing="random", seed=0, workers=None, python=None, arrows=False,
                  newtons_per_metre=bake.DEFAULT_N_PER_M, ray_address=None):
-        if rig is None or rig.type != "ARMATURE":
-            raise RuntimeError("select the rig (an armature) to make the crowd of")
         if seconds <= 0:
             raise ValueError("the length must be positive")
         python = prefs.training_python(context, python)
+        rig = rig_for(context, job_dir, rig, python)
+        if rig is None or rig.type != "ARMATURE":
+            raise RuntimeError("select the rig (an armature) to make the crowd of")
         self.context, self.rig, self.job_dir = context, rig, os.path.abspath(job_dir)
         self.count, self.seconds, self.arrows, self.newtons_per_metre = int(count), float(seconds), arrows, newtons_per_metre
         self.positions, self.facings = crowd_layout(self.count, layout, spacing, area, facing, seed)
@@ -253,7 +265,8 @@ class CrowdBake:
         self.workers = max(1, min(self.count, int(workers or prefs.get(context).threads)))
         self.ray_address = (prefs.get(context).ray_address if ray_address is None else ray_address) or None
         self.pool = synth_jobs.SynthPool(python, self.job_dir, [(s, self.seconds) for s in self.seeds],
-                                         workers=self.workers, tag=f"crowd{int(seed)}", ray_address=self.ray_address)
+                                         workers=self.workers, tag=f"crowd{int(seed)}", ray_address=self.ray_address,
+                                         out_dir=bundled.results_dir(context, job_dir))
         self.collection = bpy.data.collections.new(f"RFC Crowd {rig.name}")
         context.scene.collection.children.link(self.collection)
         self.collection[CROWD_TAG] = self.job_dir

@@ -5,7 +5,7 @@ import os
 import bpy
 from bpy.props import BoolProperty, IntProperty, StringProperty
 
-from .. import jobs, synthesis, training
+from .. import bundled, jobs, synthesis, training
 from ..engine import MocapFormatError
 from .train import _JobOperator
 
@@ -167,6 +167,17 @@ class _WorkModal:
             context.workspace.status_text_set(None)
 
 
+def _synthesizer(op, context):
+    """(job folder, armature) a bake operator works on: a bundled synthesizer (its rig is
+    found or imported by synthesis.rig_for) or the selected job."""
+    if op.job_dir and bundled.is_bundled(op.job_dir):
+        return op.job_dir, _rig(context)
+    info = op.info(context)
+    if info is None:
+        raise RuntimeError("no job selected")
+    return info.job_dir, _rig(context, info)
+
+
 class RFC_OT_bake_synth(_WorkModal, _JobOperator, bpy.types.Operator):
     """Synthesize new motion (Length, Seed) with the trained synthesizer and bake it onto the armature, with
     residual-force arrows"""
@@ -177,10 +188,8 @@ class RFC_OT_bake_synth(_WorkModal, _JobOperator, bpy.types.Operator):
 
     def make(self, context):
         s = context.scene.rfc
-        info = self.info(context)
-        if info is None:
-            raise RuntimeError("no job selected")
-        return synthesis.SynthBake(context, info.job_dir, _rig(context, info), seconds=s.synth_seconds,
+        job_dir, rig = _synthesizer(self, context)
+        return synthesis.SynthBake(context, job_dir, rig, seconds=s.synth_seconds,
                                    seed=s.synth_seed, target=s.bake_target, arrows=s.bake_arrows,
                                    newtons_per_metre=s.newtons_per_metre)
 
@@ -206,11 +215,9 @@ class RFC_OT_bake_crowd(_WorkModal, _JobOperator, bpy.types.Operator):
 
     def make(self, context):
         s = context.scene.rfc
-        info = self.info(context)
-        if info is None:
-            raise RuntimeError("no job selected")
+        job_dir, rig = _synthesizer(self, context)
         facing = "random" if s.crowd_facing == "random" else s.crowd_facing_deg
-        return synthesis.CrowdBake(context, info.job_dir, _rig(context, info), s.crowd_count, s.synth_seconds,
+        return synthesis.CrowdBake(context, job_dir, rig, s.crowd_count, s.synth_seconds,
                                    layout=s.crowd_layout, spacing=s.crowd_spacing, area=tuple(s.crowd_area),
                                    facing=facing, seed=s.synth_seed, arrows=s.crowd_arrows,
                                    newtons_per_metre=s.newtons_per_metre)

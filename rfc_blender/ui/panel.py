@@ -81,7 +81,6 @@ class VIEW3D_PT_rfc_synth(bpy.types.Panel):
     bl_region_type = "UI"
     bl_category = "RFC"
     bl_label = "Motion Synthesizer"
-    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         s = context.scene.rfc
@@ -103,17 +102,31 @@ class VIEW3D_PT_rfc_synth(bpy.types.Panel):
         layout.prop(s, "mode")
         layout.prop(s, "synth_minutes")
         layout.operator("rfc.train_synth", icon="PLAY")
+        _draw_bundled(layout, s)
+
+
+def _draw_bundled(layout, s):
+    """The synthesizers that ship with the add-on (rfc_blender/bundled.py): bake at once."""
+    from .. import bundled
+
+    for name, folder in bundled.synthesizers().items():
+        box = layout.box()
+        box.label(text=f"Bundled: {name}", icon="COMMUNITY")
+        box.label(text="Trained on CMU locomotion; no training needed" if name == "cmu_locomotion"
+                  else "Ships with the add-on; no training needed", icon="INFO")
+        _draw_synth_bake(box, s, folder)
 
 
 def _draw_synth_bake(box, s, info):
-    """Bake Synthesis and Bake Crowd of a trained synthesizer job."""
+    """Bake Synthesis and Bake Crowd of a trained synthesizer job (a JobInfo or a bundled folder)."""
+    job_dir = info if isinstance(info, str) else info.job_dir
     col = box.column()
     col.use_property_split = True
     col.prop(s, "synth_seconds")
     col.prop(s, "synth_seed")
     col.prop(s, "bake_target")
     col.prop(s, "bake_arrows")
-    col.operator("rfc.bake_synth", icon="REC").job_dir = info.job_dir
+    col.operator("rfc.bake_synth", icon="REC").job_dir = job_dir
     col.separator()
     col.prop(s, "crowd_count")
     col.prop(s, "crowd_layout")
@@ -124,7 +137,7 @@ def _draw_synth_bake(box, s, info):
     if s.crowd_facing != "random":
         col.prop(s, "crowd_facing_deg")
     col.prop(s, "crowd_arrows")
-    col.operator("rfc.bake_crowd", icon="COMMUNITY").job_dir = info.job_dir
+    col.operator("rfc.bake_crowd", icon="COMMUNITY").job_dir = job_dir
     if s.synth_progress:
         col.label(text=s.synth_progress, icon="TIME")
 

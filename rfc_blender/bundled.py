@@ -1,0 +1,92 @@
+"""The motion synthesizers that ship with the add-on: `models/<name>/` beside rfc_blender/.
+
+A bundled synthesizer is a synthesizer folder like a trained one (kinematic/ and control/,
+see synth_jobs) plus the clips it learned from (clips/, relative to its jobs), so Bake
+Synthesis and Bake Crowd work on it right after install, with no training. Its folder is
+part of the installed extension and is only read: the synthesis results go to
+`<jobs folder>/bundled/<name>/synth/` instead (`results_dir`). When the scene has no
+armature of its skeleton, `ensure_rig` imports one: the skeleton of its first clip, in the
+rest pose, with the humanoid's mannequin.
+"""
+import os
+
+import bpy
+
+from . import jobs, mannequin, prefs
+from .armature_build import build_armature
+from .engine import mocap
+
+MODELS_DIR = os.path.join(jobs.ENGINE_ROOT, "models")
+RIG_PROP = "rfc_bundled_rig"
+"""Custom property of an imported bundled rig: the synthesizer's name."""
+
+
+def is_synthesizer(folder):
+    return all(os.path.exists(os.path.join(folder, *p)) for p in
+               (("control", "policy.pt"), ("control", "config.json"), ("kinematic", "model.pt")))
+
+
+def synthesizers(root=MODELS_DIR):
+    """{name: folder} of the bundled synthesizers, sorted by name."""
+    if not os.path.isdir(root):
+        return {}
+    return {n: os.path.join(root, n) for n in sorted(os.listdir(root)) if is_synthesizer(os.path.join(root, n))}
+
+
+def is_bundled(job_dir):
+    return os.path.commonpath([os.path.abspath(job_dir), MODELS_DIR]) == MODELS_DIR
+
+
+def results_dir(context, job_dir):
+    """Where synthesis results of job_dir go: its synth/ folder, or for a bundled synthesizer
+    (read-only, inside the extension) <jobs folder>/bundled/<name>/synth."""
+    if not is_bundled(job_dir):
+        return None  # synth_jobs' default, job_dir/synth
+    return os.path.join(prefs.jobs_root(context), "bundled", os.path.basename(os.path.normpath(job_dir)), "synth")
+
+
+def rig_clip(job_dir):
+    """The clip whose skeleton the synthesizer's bodies are named after: its first clip."""
+    clips = sorted(f for f in os.listdir(os.path.join(job_dir, "clips")) if f.lower().endswith(".bvh"))
+    if not clips:
+        raise RuntimeError(f"{job_dir}: no clips/ to take the rig from")
+    return os.path.join(job_dir, "clips", clips[0])
+
+
+def find_rig(job_dir):
+    """An armature of the scene imported for this bundled synthesizer, if any."""
+    name = os.path.basename(os.path.normpath(job_dir))
+    for obj in bpy.context.scene.objects:
+        if obj.type == "ARMATURE" and obj.get(RIG_PROP) == name:
+            return obj
+    return None
+
+
+def import_rig(context, job_dir, python=None):
+    """A new armature of the synthesizer's skeleton (its first clip's, rest pose, no action)
+    with the humanoid's mannequin; returns the object (active and selected)."""
+    clip = mocap.load(rig_clip(job_dir))
+    name = os.path.basename(os.path.normpath(job_dir))
+    obj = build_armature(context, clip, name=f"{name}_rig", set_scene=False)
+    action = obj.animation_data.action if obj.animation_data else None
+    obj.animation_data_clear()
+    if action is not None and action.users == 0:
+        bpy.data.actions.remove(action)
+    for bone in obj.pose.bones:  # the rest pose (the clip's first frame stays out of the rig)
+        bone.location, bone.scale = (0, 0, 0), (1, 1, 1)
+        bone.rotation_quaternion, bone.rotation_euler = (1, 0, 0, 0), (0, 0, 0)
+    obj[RIG_PROP] = name
+    mannequin.build_mannequin(context, obj, mannequin.humanoid_geoms(clip, python or prefs.interpreter(context)[0]))
+    return obj
+
+
+def ensure_rig(context, job_dir, obj=None, python=None):
+    """The armature to bake a bundled synthesizer onto: obj when it has the synthesizer's
+    skeleton, else one imported before, else a newly imported rig. (obj, imported: bool)."""
+    wanted = {j.name for j in mocap.load(rig_clip(job_dir)).skeleton.joints}
+    if obj is not None and obj.type == "ARMATURE" and wanted <= set(obj.data.bones.keys()):
+        return obj, False
+    found = find_rig(job_dir)
+    if found is not None:
+        return found, False
+    return import_rig(context, job_dir, python), True
