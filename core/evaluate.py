@@ -25,6 +25,7 @@ class Recorder:
         plan = env.humanoid.plan
         self.foot_index = [k for k, p in enumerate(plan) if p.role == "foot"]
         self.feet = [int(env.humanoid.body_ids[k]) for k in self.foot_index]
+        self.foot_geoms = foot_geoms(env.model, self.feet)
         self.floor = env.model.geom("floor").id
         self.rows = {k: [] for k in self.FIELDS}
         self.slots = len(env.residual.body_ids) if env.config.residual_mode == "explicit" else int(env.residual.dim > 0)
@@ -46,7 +47,7 @@ class Recorder:
                 touching.add(int(env.model.geom_bodyid[other]))
                 depth = max(depth, -float(c.dist))
         rows["foot_contact"].append([f in touching for f in self.feet])
-        rows["foot_height"].append(foot_heights(env.model, data, self.feet))
+        rows["foot_height"].append(foot_heights(env.model, data, self.foot_geoms))
         rows["penetration"].append(depth)
 
     def arrays(self):
@@ -55,12 +56,17 @@ class Recorder:
         return out
 
 
-def foot_heights(model, data, feet):
-    """(len(feet),) lowest world z (m) of each foot body's collision shapes, after kinematics:
-    the gait figures' stance (core.synthesis.gait), the same for simulation and mocap."""
+def foot_geoms(model, feet):
+    """Per foot body id, its geom ids (what foot_heights reads)."""
+    return [np.flatnonzero(model.geom_bodyid == f) for f in feet]
+
+
+def foot_heights(model, data, geoms):
+    """Lowest world z (m) of each foot's collision shapes (`geoms`: foot_geoms), after
+    kinematics: the gait figures' stance (core.synthesis.gait), the same for simulation and mocap."""
     from .reference import lowest_geom_z
 
-    return [lowest_geom_z(model, data, [f]) for f in feet]
+    return [lowest_geom_z(model, data, g) for g in geoms]
 
 
 def policy_action(policy, obs):

@@ -202,10 +202,10 @@ def clip_qpos(clip, humanoid):
     return qpos
 
 
-def lowest_geom_z(model, data, bodies=None):
+def lowest_geom_z(model, data, geoms=None):
     """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics;
-    bodies: only the shapes of these body ids."""
-    g = np.flatnonzero(model.geom_bodyid != 0 if bodies is None else np.isin(model.geom_bodyid, list(bodies)))
+    geoms: only these geom ids."""
+    g = np.flatnonzero(model.geom_bodyid != 0) if geoms is None else np.asarray(geoms, dtype=int)
     size, centre = model.geom_size[g], data.geom_xpos[g]
     zrow = data.geom_xmat[g][:, 6:9]  # third row of each rotation: world z of the local axes
     kind = model.geom_type[g]

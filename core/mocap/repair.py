@@ -65,7 +65,17 @@ def _bad_runs(rot, fps, max_speed, max_gap):
     """[(start, stop)] frames to replace for one joint's local rotations rot (frames, 3, 3)."""
     runs, g, t, n = [], 0, 1, rot.shape[0]
     max_gap_frames = max(1, int(round(max_gap * fps)))
+    # The steps between neighbouring frames, all at once: most frames are no glitch, and
+    # testing them one by one took ~1 s per 120 Hz clip (the synthesizer's load time).
+    rel = np.einsum("kba,kbc->kac", rot[:-1], rot[1:])
+    step = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    fast = np.flatnonzero(step > max_speed / fps + 1e-9)  # the neighbour steps that are too fast
     while t < n:
+        if t == g + 1 and step[g] <= max_speed / fps + 1e-9:
+            k = np.searchsorted(fast, g)  # skip to the next too-fast step (or the end)
+            g = int(fast[k]) if k < fast.size else n - 1
+            t = g + 1
+            continue
         if _step_angles(rot[t:t + 1], rot[g])[0] <= max_speed * (t - g) / fps + 1e-9:
             if t - g > 1:
                 runs.append((g + 1, t))

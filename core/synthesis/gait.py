@@ -89,18 +89,18 @@ def clip_run(humanoid, qpos, fps):
     core.kinematic.dataset.load_clips gives): body positions and foot heights by kinematics."""
     import mujoco
 
-    from ..evaluate import foot_heights
+    from ..evaluate import foot_geoms, foot_heights
 
     model, data = humanoid.model, mujoco.MjData(humanoid.model)
     plan = humanoid.plan
     foot_index = [k for k, p in enumerate(plan) if p.role == "foot"]
-    feet = [int(humanoid.body_ids[k]) for k in foot_index]
+    geoms = foot_geoms(model, [int(humanoid.body_ids[k]) for k in foot_index])
     body_pos, heights = [], []
     for q in np.asarray(qpos, float):
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
         body_pos.append(data.xpos[humanoid.body_ids].copy())
-        heights.append(foot_heights(model, data, feet))
+        heights.append(foot_heights(model, data, geoms))
     return {"qpos": np.asarray(qpos, float), "fps": float(fps), "body_pos": np.array(body_pos),
             "foot_height": np.array(heights), "foot_index": np.array(foot_index, dtype=int),
             "body_names": [p.name for p in plan]}
