@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test venv bench extension clean
+.PHONY: demo demo-crowd train-bundled snapshot-bundled test venv bench extension clean
 
 # requirements-ray.txt is the optional Ray extra (the `ray` sampling backend and Ray crowds):
 # the tests install it to cover that backend; nothing else needs it.
@@ -21,6 +21,20 @@ venv: $(STAMP)
 # demo_out/demo.blend and its preview PNGs, print the metrics (rfc_blender/batch.py demo).
 demo: $(STAMP)
 	$(PY) rfc_blender/batch.py demo --minutes 3 --out demo_out
+
+# A crowd of 20 characters x 30 s from the synthesizer that ships in models/cmu_locomotion (no
+# training): demo_out/crowd_filmstrip.png and demo_out/crowd.blend (rfc_blender/batch.py demo-crowd).
+demo-crowd: $(STAMP)
+	$(PY) rfc_blender/batch.py demo-crowd --count 20 --seconds 30 --out demo_out
+
+# Continue training the bundled synthesizer in the background (restores its live job folders
+# from models/cmu_locomotion when missing), and copy its state back into the repository
+# (models/cmu_locomotion/README.md).
+train-bundled: $(STAMP)
+	PY=$(abspath $(PY)) models/cmu_locomotion/train.sh start
+
+snapshot-bundled: $(STAMP)
+	PY=$(abspath $(PY)) models/cmu_locomotion/train.sh snapshot
 
 test: $(STAMP)
 	$(PY) -m pytest -q tests

@@ -37,6 +37,15 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
                                          synthesis in parallel worker processes (--workers, default
                                          --threads), or as Ray tasks over a cluster (--ray-address);
                                          prints progress and the crowd's figures
+    bake-synth / bake-crowd --bundled [NAME]
+                                         the same with a synthesizer that ships with the add-on
+                                         (models/NAME, default cmu_locomotion): no training; its rig
+                                         (the clips' skeleton with the mannequin) is imported when the
+                                         file has no armature of that skeleton. bake-crowd --filmstrip
+                                         PNG renders the whole crowd at a few frames
+    demo-crowd [--count 20] [--seconds 30] [--out DIR] [--threads N]
+                                         a crowd from the bundled synthesizer, its filmstrip
+                                         (DIR/crowd_filmstrip.png) and DIR/crowd.blend
     save OUT.blend                       save the file
     demo [--minutes M] [--out DIR] [--synthetic]
                                          the whole pipeline on the paper's ballet clip (CMU 05_06 from
@@ -159,6 +168,7 @@ def parser():
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
     s = sub.add_parser("bake-synth", help="bake new motion of a motion synthesizer onto an armature")
     s.add_argument("--job-dir", default="", help="a train-synth job (or a core train-dual job folder)")
+    _bundled_flag(s)
     s.add_argument("--seconds", type=float, default=10.0)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--armature", default="", help="armature of the clips' skeleton (default: the last imported)")
@@ -168,6 +178,8 @@ def parser():
     s.add_argument("--python", default="")
     s = sub.add_parser("bake-crowd", help="bake a crowd of synthesized characters from one rig")
     s.add_argument("--job-dir", default="", help="a train-synth job (or a core train-dual job folder)")
+    _bundled_flag(s)
+    s.add_argument("--filmstrip", default="", help="render a filmstrip PNG of the whole crowd here")
     s.add_argument("--count", type=int, required=True)
     s.add_argument("--seconds", type=float, default=10.0)
     s.add_argument("--layout", choices=("grid", "scatter"), default="grid")
@@ -182,6 +194,12 @@ def parser():
     s.add_argument("--ray-address", default="", help="synthesize the characters as Ray tasks on this cluster "
                                                      "(auto, HOST:6379, ray://HOST:10001)")
     s.add_argument("--python", default="")
+    s = sub.add_parser("demo-crowd", help="a crowd from the bundled synthesizer: bake, filmstrip, save")
+    s.add_argument("--count", type=int, default=20)
+    s.add_argument("--seconds", type=float, default=30.0)
+    s.add_argument("--out", default="demo_out")
+    s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--python", default="")
     s = sub.add_parser("save", help="save the .blend")
     s.add_argument("file")
     s = sub.add_parser("demo", help="import -> train -> bake -> preview -> save on a demo clip")
@@ -192,6 +210,21 @@ def parser():
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
     return p
+
+
+def _bundled_flag(s):
+    s.add_argument("--bundled", nargs="?", const="cmu_locomotion", default="", metavar="NAME",
+                   help="use a synthesizer that ships with the add-on (models/NAME, default cmu_locomotion) "
+                        "instead of --job-dir; its rig is imported when no armature of its skeleton is there")
+
+
+def demo_crowd_commands(args):
+    """The command lines `demo-crowd` runs: the bundled synthesizer's crowd, its filmstrip, the .blend."""
+    out = os.path.abspath(args.out)
+    crowd = ["bake-crowd", "--bundled", "--count", str(args.count), "--seconds", str(args.seconds), "--layout",
+             "grid", "--spacing", "2.5", "--seed", "1", "--threads", str(args.threads),
+             "--filmstrip", os.path.join(out, "crowd_filmstrip.png")] + (["--python", args.python] if args.python else [])
+    return [crowd, ["save", os.path.join(out, "crowd.blend")]]
 
 
 def demo_commands(args):
@@ -418,9 +451,19 @@ def _synth_command(session, args):
         session.job = info
         _wait_for(info, "motion synthesizer ", synth_jobs.progress_line)
         return
-    job_dir = _job_dir(session, args)
-    meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
-    obj = _armature(session, args, meta)
+    if args.bundled:
+        from rfc_blender import bundled
+
+        job_dir = bundled.synthesizers().get(args.bundled)
+        if job_dir is None:
+            raise BatchError(f"no bundled synthesizer {args.bundled!r}; the add-on ships: "
+                             f"{', '.join(bundled.synthesizers()) or 'none'}")
+        # the rig: the named or last imported armature if it has the skeleton, else found or imported
+        obj = _armature(session, args) if args.armature or session.armature else None
+    else:
+        job_dir = _job_dir(session, args)
+        meta = jobs._read_json(os.path.join(job_dir, jobs.META)) or {}
+        obj = _armature(session, args, meta)
     python = _python(args)
     if args.command == "bake-synth":
         try:
@@ -452,7 +495,7 @@ def _synth_command(session, args):
                                     workers=args.workers or args.threads, python=python, arrows=args.arrows,
                                     ray_address=args.ray_address)
         where = f"Ray tasks on {crowd.ray_address}" if crowd.ray_address else f"{crowd.workers} synthesis worker(s)"
-        print(f"[rfc] crowd of {args.count} x {args.seconds:g} s from '{obj.name}', {where}", flush=True)
+        print(f"[rfc] crowd of {args.count} x {args.seconds:g} s from '{crowd.rig.name}', {where}", flush=True)
         crowd.run(on_progress=lambda c: print(f"[rfc] {c.status_text()}  {100 * c.fraction:3.0f}%", flush=True))
     except (RuntimeError, ValueError, OSError) as err:
         raise BatchError(str(err)) from None
@@ -460,6 +503,12 @@ def _synth_command(session, args):
     print(f"[rfc] crowd {json.dumps(summary)}", flush=True)
     if crowd.errors:
         raise BatchError(f"{len(crowd.errors)} character(s) failed: {crowd.errors[0]}")
+    if args.filmstrip:
+        from rfc_blender import preview
+
+        os.makedirs(os.path.dirname(os.path.abspath(args.filmstrip)), exist_ok=True)
+        path = preview.crowd_filmstrip(context, crowd.collection, os.path.abspath(args.filmstrip))
+        print(f"[rfc] wrote {path}", flush=True)
 
 
 def _ray_training_flags(s):
@@ -508,6 +557,8 @@ def main(argv=None):
     for cmd in commands:
         if cmd.command == "demo":
             expanded += [p.parse_args(words) for words in demo_commands(cmd)]
+        elif cmd.command == "demo-crowd":
+            expanded += [p.parse_args(words) for words in demo_crowd_commands(cmd)]
         else:
             expanded.append(cmd)
     session = Session()
