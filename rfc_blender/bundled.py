@@ -53,13 +53,17 @@ def rig_clip(job_dir):
     return os.path.join(job_dir, "clips", clips[0])
 
 
+def is_rig(obj, name):
+    """obj is the rig imported for bundled synthesizer `name`: its copies (crowd characters,
+    Bake Synthesis' new armatures) carry the property too, but also an action."""
+    return (obj.type == "ARMATURE" and obj.get(RIG_PROP) == name
+            and not (obj.animation_data and obj.animation_data.action))
+
+
 def find_rig(job_dir):
     """An armature of the scene imported for this bundled synthesizer, if any."""
     name = os.path.basename(os.path.normpath(job_dir))
-    for obj in bpy.context.scene.objects:
-        if obj.type == "ARMATURE" and obj.get(RIG_PROP) == name:
-            return obj
-    return None
+    return next((obj for obj in bpy.context.scene.objects if is_rig(obj, name)), None)
 
 
 def import_rig(context, job_dir, python=None):
