@@ -1,6 +1,6 @@
 """Crowd speed: synthesize and bake K characters x S seconds from one rig (bpy module).
 
-    .venv/bin/python bench/bench_crowd.py [--job-dir SYNTH_JOB] [--count 50] [--seconds 60] [--workers N]
+    .venv/bin/python bench/bench_crowd.py [--job-dir SYNTH_JOB | --bundled] [--count 50] [--seconds 60] [--workers N]
 
 The issue's figure is 50 characters x 60 s; `--count 10 --seconds 20` is a quicker run.
 Without --job-dir a tiny motion synthesizer is trained first on 4 Bandai clips (a few
@@ -36,6 +36,8 @@ CLIPS = ["dataset-2_walk_normal_001.bvh", "dataset-2_walk_normal_002.bvh", "data
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--job-dir", default="", help="a trained train-synth job (default: train a tiny one)")
+    p.add_argument("--bundled", action="store_true",
+                   help="the synthesizer the add-on ships (models/cmu_locomotion) and its imported rig")
     p.add_argument("--count", type=int, default=50)
     p.add_argument("--seconds", type=float, default=60.0)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
@@ -53,9 +55,15 @@ def main():
     work = tempfile.mkdtemp(prefix="rfc_crowd_")
     prefs.FALLBACK.jobs_dir = work
     clips = [str(BANDAI / c) for c in CLIPS]
-    assert bpy.ops.rfc.import_bvh(filepath=clips[0]) == {"FINISHED"}
-    rig = bpy.context.object
-    job_dir = args.job_dir
+    if args.bundled:
+        from rfc_blender import bundled
+
+        job_dir = bundled.synthesizers()["cmu_locomotion"]
+        rig = synthesis.rig_for(bpy.context, job_dir, None, sys.executable)
+    else:
+        assert bpy.ops.rfc.import_bvh(filepath=clips[0]) == {"FINISHED"}
+        rig = bpy.context.object
+        job_dir = args.job_dir
     if not job_dir:
         t = time.perf_counter()
         info = synthesis.start_training(bpy.context, clips=clips, iterations=2, overrides=TINY_SYNTH,

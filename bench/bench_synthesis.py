@@ -1,7 +1,9 @@
 """Synthesis speed and stability of a dual-policy job: simulated seconds per wall second on
 one core, falls over a long run, and how much the motion varies with the seed.
 
-    .venv/bin/python bench/bench_synthesis.py --job-dir DUAL_JOB [--seconds 600] [--seeds 0 1]
+    .venv/bin/python bench/bench_synthesis.py --job-dir DUAL_JOB [--seconds 600] [--seeds 0 1] [--data]
+
+--data adds the gait of the clips the synthesizer learned from, on the same ruler (core gait).
 """
 import argparse
 import os
@@ -17,11 +19,18 @@ from core.synthesis.gait import gait_figures  # noqa: E402
 from core.synthesis.synthesize import synthesize  # noqa: E402
 
 
+def _gait_line(g):
+    return (f"speed {g['speed_m_s']:.2f} m/s, net turning {g['net_turn_rad_s']:+.2f} rad/s "
+            f"(median |yaw rate| {g['yaw_rate_rad_s']:.2f}), foot skating {g['foot_skating_m_s']:.2f} m/s, "
+            f"stance left {g['stance_left_pct']:.0f} % / right {g['stance_right_pct']:.0f} %")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--job-dir", required=True, help="a train-dual job directory")
     ap.add_argument("--seconds", type=float, default=600.0)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    ap.add_argument("--data", action="store_true", help="also the gait of the clips it learned from (core gait)")
     args = ap.parse_args()
     import torch
 
@@ -40,8 +49,15 @@ def main():
               f"with setup {total:.1f} s), travelled {travel:.1f} m, "
               f"mean residual force {residual_magnitudes(run).mean():.0f} N")
         gait = gait_figures(run)
-        print(f"  gait: speed {gait['speed_m_s']:.2f} m/s, net turning {gait['net_turn_rad_s']:+.2f} rad/s "
-              f"(median |yaw rate| {gait['yaw_rate_rad_s']:.2f}), foot skating {gait['foot_skating_m_s']:.2f} m/s")
+        print(f"  gait: {_gait_line(gait)}")
+    if args.data:
+        from core.commands.gait import measure, model_clips
+
+        rows, pooled = measure(model_clips(args.job_dir))
+        print(f"data ({pooled['clips']} clips the synthesizer learned from, pooled by length, same ruler): "
+              f"{_gait_line(pooled)}")
+        for f in ("speed_m_s", "net_turn_rad_s", "foot_skating_m_s"):
+            print(f"  per clip {f}: {min(r[f] for r in rows):.2f} to {max(r[f] for r in rows):.2f}")
     if len(runs) > 1:
         a, b = runs[0]["qpos"][:, 7:], runs[1]["qpos"][:, 7:]
         print(f"seed variation: mean |joint angle difference| between seeds {args.seeds[0]} and {args.seeds[1]}: "
