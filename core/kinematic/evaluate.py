@@ -128,8 +128,9 @@ def compare(models, data, samples=10, stride=10, seed=0, dropped=(), physics=())
     info = {"past": fc0.past, "future": fc0.future, "fps": jd["fps"], "n_hinges": first["n_hinges"],
             "data": f"{len(first['train_clips']) + len(first['test_clips'])} clips in "
                     f"{', '.join(sorted({os.path.dirname(p) for p in jd['clips']}))}",
-            "split": f"{len(first['train_clips'])} train / {len(first['test_clips'])} test clips by clip, per motion kind "
-                     f"(test_fraction {jd['test_fraction']}, split_seed {jd['split_seed']})"
+            "split": f"{len(first['train_clips'])} train / {len(first['test_clips'])} test clips by clip, "
+                     + (f"held out by name ({', '.join(jd['test_clips'])})" if jd.get("test_clips") else
+                        f"per motion kind (test_fraction {jd['test_fraction']}, split_seed {jd['split_seed']})")
                      + (f"; {len(dropped)} given clips dropped as training clips" if dropped else ""),
             "windows": es["windows"], "stride": es["stride"], "eval_clips": len(es["clips"]),
             "samples": samples, "eval_clip_names": es["clips"], "skipped_short": es["skipped_short"]}
