@@ -55,12 +55,20 @@ def snapshot(job_dir, out_dir, checkpoint=True):
         if not os.path.exists(src) or (not checkpoint and name.startswith("checkpoint")):
             continue
         if name.startswith("policy") and _policy_is_stale(job_dir):
-            continue  # written from the checkpoint below
+            continue  # a running job's policy.pt is older than its checkpoint: written from it below
         shutil.copyfile(src, os.path.join(out_dir, name))
         written.append(name)
-    if os.path.exists(os.path.join(job_dir, "checkpoint.pt")) and _policy_is_stale(job_dir):
-        policy_from_checkpoint(job_dir, out_dir)
-        written += ["policy.pt", "policy.json"]
+    if "checkpoint.pt" in written and "obs_dim" in (read_json(os.path.join(out_dir, "checkpoint.json"), {}) or {}):
+        # A PPO job: its checkpoint.json and policy.pt from the copied checkpoint.pt (the live
+        # job may have written a newer one while this copied).
+        from ..jobs import load_checkpoint
+        from ..jobs.checkpoint import FORMAT
+
+        meta = load_checkpoint(out_dir)[0]
+        write_json(os.path.join(out_dir, "checkpoint.json"), dict(meta, format=FORMAT))
+        if _policy_is_stale(out_dir):
+            policy_from_checkpoint(out_dir, out_dir)
+            written += ["policy.pt", "policy.json"]
     status = read_json(os.path.join(job_dir, "status.json"), {}) or {}
     # a snapshot is never running: its process is on another machine, or gone
     write_json(os.path.join(out_dir, "status.json"),
