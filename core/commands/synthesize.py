@@ -26,6 +26,11 @@ def run(args):
         raise CommandError(f"{args.job_dir}: no policy.pt (train it with python -m core train-dual)")
     if not args.seconds > 0:
         raise CommandError("--seconds must be positive")
+    import torch
+
+    # One character's networks run on batches of one: more threads only wait on each other
+    # (on a loaded 2-core machine a 5 s synthesis took 23 s with 2 torch threads, 0.4 s with 1).
+    torch.set_num_threads(1)
     run_ = synthesize(args.job_dir, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
     figures = {"seconds": args.seconds, "frames": int(run_["qpos"].shape[0]), "falls": int(run_["falls"]),
