@@ -34,7 +34,11 @@ def synthesizers(root=MODELS_DIR):
 
 
 def is_bundled(job_dir):
-    return os.path.commonpath([os.path.abspath(job_dir), MODELS_DIR]) == MODELS_DIR
+    """job_dir lies in the add-on's models/ folder."""
+    try:
+        return os.path.commonpath([os.path.abspath(job_dir), MODELS_DIR]) == MODELS_DIR
+    except ValueError:  # another drive (Windows)
+        return False
 
 
 def results_dir(context, job_dir):

@@ -8,7 +8,8 @@ job list, curve, cancel and resume as Train RFC (training.JOBS). Baking runs
 The synthesized bodies are the humanoid's, named after the joints of the clips' skeleton
 (the kinematic model's data set), so the armature baked onto must have that skeleton (e.g.
 imported from one of the files, or the rig the actions were exported from): keys go to
-bones by name.
+bones by name. A synthesizer that ships with the add-on (bundled.py) brings its rig: when
+the armature given is not of its skeleton, `rig_for` finds or imports it.
 
 A crowd: `CrowdBake` synthesizes K characters (seeds seed*1000 + k) in parallel worker
 processes (at most the CPU-threads preference at once, several seeds each: synth_many), and
