@@ -3,7 +3,7 @@
     result, metrics = evaluate_job("jobs/ballet")
 result.npz (per 30 Hz frame): qpos (F, nq), body_pos (F, B, 3), body_quat (F, B, 4),
 ref_body_pos (F, B, 3), residual_force (F, M, 3) world N, residual_point (F, M, 3) world m,
-foot_contact (F, 2) bool, body_names, fps. metrics.json: the metric names of DESIGN.md.
+foot_contact (F, 2) bool, foot_height (F, 2) m, body_names, fps. metrics.json: the metric names of DESIGN.md.
 """
 import os
 
@@ -20,13 +20,15 @@ position error above this (a policy that stays up but wanders off the motion is 
 class Recorder:
     """Per-frame record of env `i`: qpos, body poses, residual forces, foot contacts, penetration."""
 
-    FIELDS = ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "penetration")
+    FIELDS = ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "foot_height",
+              "penetration")
 
     def __init__(self, env, i=0):
         self.env, self.data = env, env.datas[i]
         plan = env.humanoid.plan
         self.foot_index = [k for k, p in enumerate(plan) if p.role == "foot"]
         self.feet = [int(env.humanoid.body_ids[k]) for k in self.foot_index]
+        self.foot_geoms = foot_geoms(env.model, self.feet)
         self.floor = env.model.geom("floor").id
         self.rows = {k: [] for k in self.FIELDS}
         self.slots = len(env.residual.body_ids) if env.config.residual_mode == "explicit" else int(env.residual.dim > 0)
@@ -52,12 +54,26 @@ class Recorder:
                 touching.add(int(env.model.geom_bodyid[other]))
                 depth = max(depth, -float(c.dist))
         rows["foot_contact"].append([f in touching for f in self.feet])
+        rows["foot_height"].append(foot_heights(env.model, data, self.foot_geoms))
         rows["penetration"].append(depth)
 
     def arrays(self):
         out = {k: np.array(v) for k, v in self.rows.items()}
         out["foot_index"] = np.array(self.foot_index, dtype=int)
         return out
+
+
+def foot_geoms(model, feet):
+    """Per foot body id, its geom ids (what foot_heights reads)."""
+    return [np.flatnonzero(model.geom_bodyid == f) for f in feet]
+
+
+def foot_heights(model, data, geoms):
+    """Lowest world z (m) of each foot's collision shapes (`geoms`: foot_geoms), after
+    kinematics: the gait figures' stance (core.synthesis.gait), the same for simulation and mocap."""
+    from .reference import lowest_geom_z
+
+    return [lowest_geom_z(model, data, g) for g in geoms]
 
 
 def policy_action(policy, obs):
