@@ -11,7 +11,7 @@ import sys
 from types import SimpleNamespace
 
 import common
-from check_train import StubLayout
+from common import StubLayout
 
 
 def call(op, **kwargs):
