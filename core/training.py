@@ -29,13 +29,16 @@ TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward
             "ppo_preset", "ppo", "budget", "seed", "sampler", "repair", "evaluation"}
 DEFAULT_BUDGET = {"minutes": 10.0}
 IMITATION_ENV_DEFAULTS = {"max_tracking_error_m": 0.3}
-"""Imitation jobs end an episode 0.3 m off the clip (the success bound). Measured on 05_06 at
-equal samples (bench/bench_quality.py, seeds 0 and 1): 49 frames tracked from frame 0 at 200 k
-samples against 30 and 29 without it. Saved jobs keep what they trained with."""
+"""Imitation jobs end an episode 0.3 m off the clip (the success bound), so samples are spent
+near the motion. Measured on 05_06 at equal samples (bench/bench_quality.py, seeds 0 and 1):
+49 frames tracked from frame 0 at 200 k samples against 30 and 29 without it (at 300 k: 70
+and 51 against 57 and 61, noisy). Saved jobs keep what they trained with."""
 IMITATION_PPO_DEFAULTS = {"log_std": -1.6}
-"""Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target) instead of the paper's
-0.1: with the tracking bound, 67 frames tracked from frame 0 at 200 k samples against 49 on
-05_06 (seed 0), at more residual force (20 % of body weight against 11 %)."""
+"""Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target)
+instead of the paper's 0.1. With the tracking bound, against both old settings (300 k samples,
+seed 0): 05_06 tracks 72 frames against 51; 02_01 plays whole at 180 k samples against 300 k;
+35_17 tracks 36 frames against 20. It costs residual force: 28 % of body weight against 13 %
+on 05_06, 47 % against 23 % on 35_17."""
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
 
