@@ -117,26 +117,31 @@ def test_feedback_is_zero_on_target_and_pulls_toward_it():
 
 
 def test_feedback_base_holds_the_body_on_the_clip_and_fades(problem):
-    def error_after(steps, **kw):
-        """Mean body error to the reference (m) after `steps` of zero actions from frame 0."""
+    def run(steps, push=0.0, **kw):
+        """Mean body error to the reference (m) after `steps` from frame 0 with a sideways
+        residual push of `push` body weights (the policy's own residual action)."""
         env = make(problem, residual_mode="implicit", **kw)
         env.reset(seed=0)
         for i in range(2):
             env.reset_at(i, 0, noise=False)
+        action = np.zeros((2, env.act_dim))
+        action[:, env.nh + 1] = push
         for _ in range(steps):
-            _, _, _, info = env.step(np.zeros((2, env.act_dim)))
+            _, _, _, info = env.step(action)
         error = np.linalg.norm(env._gather()["xpos"][0] - env._ref_now()["body_pos"][0], axis=1).mean()
         return error, info, env
 
-    free, _, _ = error_after(35)
-    held, info, env = error_after(35, feedback_base_hz=1.0, feedback_fade_steps=10_000)
-    assert held < 0.5 * free and free > 0.15  # measured: 0.08 m against 0.23 m
-    assert info["residual_force"][0] > 50.0  # it counts as residual force
-    assert env.feedback_weight() == pytest.approx(1 - 35 / 10_000)
+    free, _, _ = run(20, push=0.3)
+    held, _, env = run(20, push=0.3, feedback_base_hz=1.0, feedback_fade_steps=10_000)
+    assert held < 0.5 * free and free > 0.3  # measured: 0.11 m against 0.60 m
+    assert env.feedback_weight() == pytest.approx(1 - 20 / 10_000)
     env.load_state_dict({"steps_taken": 10_000})
     assert env.feedback_weight() == 0.0 and env.state_dict()["steps_taken"] == 10_000
-    _, info, _ = error_after(2, feedback_base_hz=1.0, feedback_fade_steps=1)  # gone after one step
-    assert info["residual_force"][0] == 0.0
+    # With no push, what the base pushes is the residual force (it counts as such)...
+    assert run(10, feedback_base_hz=1.0)[1]["residual_force"][0] > 1.0
+    assert run(10)[1]["residual_force"][0] == 0.0
+    # ... and once faded there is none.
+    assert run(2, feedback_base_hz=1.0, feedback_fade_steps=1)[1]["residual_force"][0] == 0.0
     assert make(problem, feedback_base_hz=2.0, residual_mode="off").feedback_weight() == 0.0
 
 
