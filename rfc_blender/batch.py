@@ -31,12 +31,14 @@ Commands run in order on one Blender file, separated by a lone `+`; the armature
                                          of the clips' skeleton (default: the last imported), with arrows
     bake-crowd [--job-dir DIR] --count K [--seconds S] [--layout grid|scatter] [--spacing M]
           [--area WxH] [--facing random|DEG] [--seed N] [--armature NAME] [--workers N] [--arrows]
-          [--ray-address ADDR]
+          [--ray-address ADDR] [--on-failure bake-others|bake-none]
                                          K characters from one rig (linked duplicates of its meshes), each
                                          its own seed and action, in the collection 'RFC Crowd <rig>';
                                          synthesis in parallel worker processes (--workers, default
                                          --threads), or as Ray tasks over a cluster (--ray-address);
-                                         prints progress and the crowd's figures
+                                         prints progress and the crowd's figures; characters that
+                                         fail are named in one error line, the others baked (or,
+                                         with bake-none, nothing added to the scene)
     report [--job-dir DIR]               the evaluated quality of the baked policy: success, MPJPE (world and
                                          root-relative), residual force, foot skating, ground penetration
     bake-synth / bake-crowd --bundled [NAME]
@@ -195,6 +197,8 @@ def parser():
     s.add_argument("--workers", type=int, default=0, help="synthesis processes at once (default --threads)")
     s.add_argument("--threads", type=int, default=1)
     s.add_argument("--arrows", action="store_true", help="residual-force arrows per character")
+    s.add_argument("--on-failure", choices=("bake-others", "bake-none"), default="bake-others",
+                   help="when characters fail: bake the others, or add nothing to the scene")
     s.add_argument("--ray-address", default="", help="synthesize the characters as Ray tasks on this cluster "
                                                      "(auto, HOST:6379, ray://HOST:10001)")
     s.add_argument("--python", default="")
@@ -551,7 +555,7 @@ def _synth_command(session, args):
         crowd = synthesis.CrowdBake(context, job_dir, obj, args.count, args.seconds, layout=args.layout,
                                     spacing=args.spacing, area=(w, h), facing=facing, seed=args.seed,
                                     workers=args.workers or args.threads, python=python, arrows=args.arrows,
-                                    ray_address=args.ray_address)
+                                    ray_address=args.ray_address, on_failure=args.on_failure)
         where = f"Ray tasks on {crowd.ray_address}" if crowd.ray_address else f"{crowd.workers} synthesis worker(s)"
         print(f"[rfc] crowd of {args.count} x {args.seconds:g} s from '{crowd.rig.name}', {where}", flush=True)
         crowd.run(on_progress=lambda c: print(f"[rfc] {c.status_text()}  {100 * c.fraction:3.0f}%", flush=True))
@@ -559,8 +563,8 @@ def _synth_command(session, args):
         raise BatchError(str(err)) from None
     summary = crowd.summary()
     print(f"[rfc] crowd {json.dumps(summary)}", flush=True)
-    if crowd.errors:
-        raise BatchError(f"{len(crowd.errors)} character(s) failed: {crowd.errors[0]}")
+    if crowd.failed:
+        raise BatchError(crowd.failure_line())
     if args.filmstrip:
         from rfc_blender import preview
 

@@ -55,6 +55,11 @@ FACINGS = (
     ("random", "Random", "Each character starts facing a random direction"),
     ("FIXED", "Direction", "Every character starts facing the same direction"),
 )
+ON_FAILURE = (
+    ("bake-others", "Bake the Others", "A character that fails (its synthesis worker killed, an error) is left out; "
+                                       "the others are baked"),
+    ("bake-none", "Bake None", "If any character fails, nothing is added to the scene"),
+)
 
 
 class RFCActionItem(bpy.types.PropertyGroup):
@@ -114,6 +119,8 @@ class RFCSettings(bpy.types.PropertyGroup):
     crowd_facing: EnumProperty(name="Facing", items=FACINGS, default="random")
     crowd_facing_deg: FloatProperty(update=_finite, name="Direction (deg)", default=0.0, min=-360.0, max=360.0,
                                     description="Start direction about Z (0 = the rig's own facing)")
+    crowd_on_failure: EnumProperty(name="On Failure", items=ON_FAILURE, default="bake-others",
+                                   description="What Bake Crowd does when some characters fail")
     crowd_arrows: BoolProperty(name="Force Arrows", default=False,
                                description="Residual-force arrows for every character")
     synth_progress: StringProperty(name="Synthesis Progress", default="", options={"SKIP_SAVE"})

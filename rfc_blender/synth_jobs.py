@@ -328,6 +328,8 @@ class SynthPool:
             if ended and worker["done"] < len(worker["tasks"]):
                 why = jobs._last_error(open(worker["log"], errors="replace").read()) if os.path.exists(
                     worker["log"]) else "no output"
+                if proc.returncode < 0:  # killed (SIGKILL, the OOM killer): no output says so
+                    why = f"killed by signal {-proc.returncode} (pid {proc.pid})"
                 for task in [t for t in worker["tasks"] if t["index"] not in self.reported]:
                     task["error"], task["wall_s"] = f"the synthesis worker stopped: {why}", 0.0
                     self.finished.append(task)

@@ -15,7 +15,11 @@ A crowd: `CrowdBake` synthesizes K characters (seeds seed*1000 + k) in parallel 
 processes (at most the CPU-threads preference at once, several seeds each: synth_many), and
 as each result arrives bakes it onto a copy of the rig in the collection "RFC Crowd <rig>": the armature object copied
 (sharing its armature data), its meshes as linked duplicates (sharing mesh data), the
-placement (grid or scatter, facing) as the object's transform (crowd_math).
+placement (grid or scatter, facing) as the object's transform (crowd_math). When characters
+fail (a worker killed, a seed's error), `on_failure` chooses: "bake-others" bakes the rest as
+they arrive; "bake-none" holds the results until all are in and, if any failed, adds nothing
+to the scene (the collection and a rig imported for it are removed). `failure_line()` says
+which characters failed, in one line.
 """
 import glob
 import os
@@ -30,6 +34,8 @@ from .engine import mocap
 CROWD_TAG = "rfc_crowd"
 """Custom property of a crowd collection and its characters: the job folder."""
 SEED_PROP = "rfc_seed"
+ON_FAILURE = ("bake-others", "bake-none")
+"""What Bake Crowd does when characters fail: bake the others, or nothing at all."""
 
 
 def folder_clips(folder):
@@ -226,6 +232,22 @@ def duplicate_rig(rig, collection, name):
     return arm
 
 
+def remove_character(arm):
+    """Remove an armature object, its children, its action and (when no one else uses them) their
+    data: what duplicate_rig / bake_job / import_rig made of one character."""
+    action = arm.animation_data.action if arm.animation_data else None
+    for obj in [c for c in arm.children_recursive] + [arm]:
+        data = obj.data
+        bpy.data.objects.remove(obj)
+        if data is not None and data.users == 0:
+            if isinstance(data, bpy.types.Mesh):
+                bpy.data.meshes.remove(data)
+            elif isinstance(data, bpy.types.Armature):
+                bpy.data.armatures.remove(data)
+    if action is not None and action.users == 0:
+        bpy.data.actions.remove(action)
+
+
 def crowd_layout(count, layout="grid", spacing=2.0, area=(10.0, 10.0), facing="random", seed=0):
     """(positions (K, 2), facings (K,) radians) of a crowd."""
     if count < 1:
@@ -250,11 +272,18 @@ class CrowdBake:
 
     def __init__(self, context, job_dir, rig, count, seconds, layout="grid", spacing=2.0, area=(10.0, 10.0),
                  facing="random", seed=0, workers=None, python=None, arrows=False,
-                 newtons_per_metre=bake.DEFAULT_N_PER_M, ray_address=None):
+                 newtons_per_metre=bake.DEFAULT_N_PER_M, ray_address=None, on_failure="bake-others"):
         if seconds <= 0:
             raise ValueError("the length must be positive")
+        on_failure = str(on_failure).lower().replace("_", "-")
+        if on_failure not in ON_FAILURE:
+            raise ValueError(f"unknown on_failure {on_failure!r} ({' or '.join(ON_FAILURE)})")
+        self.on_failure = on_failure
         python = prefs.training_python(context, python)
-        rig = rig_for(context, job_dir, rig, python)
+        self.imported_rig = None  # a bundled synthesizer's rig imported for this crowd
+        if bundled.is_bundled(job_dir):
+            rig, imported = bundled.ensure_rig(context, job_dir, rig, python)
+            self.imported_rig = rig if imported else None
         if rig is None or rig.type != "ARMATURE":
             raise RuntimeError("select the rig (an armature) to make the crowd of")
         self.context, self.rig, self.job_dir = context, rig, os.path.abspath(job_dir)
@@ -273,6 +302,9 @@ class CrowdBake:
         self.collection[CROWD_TAG] = self.job_dir
         self.characters = [None] * self.count
         self.errors = []
+        self.failed = []  # (index, seed, error) of each character that failed
+        self.pending = []  # bake-none: the results held until every character is in
+        self.discarded = False  # bake-none and a failure: nothing was added to the scene
         self.synth_wall_s = 0.0
         self.bake_s = 0.0
         self._clock = time.perf_counter
@@ -297,15 +329,68 @@ class CrowdBake:
 
     def step(self):
         """Start/reap synthesis workers and bake what finished; True when the crowd is complete."""
+        if self.discarded:
+            return True
         for task in self.pool.poll():
             self.synth_wall_s += task.get("wall_s", 0.0)
             if task["error"]:
-                self.errors.append(f"seed {task['seed']}: {task['error']}")
-                continue
-            t = self._clock()
-            self.characters[task["index"]] = self._bake(task)
-            self.bake_s += self._clock() - t
+                self._fail(task, task["error"])
+            elif self.on_failure == "bake-none":
+                self.pending.append(task)
+            else:
+                self._bake_one(task)
+        if self.pool.complete and self.on_failure == "bake-none":
+            if self.failed:
+                self.discard()
+            else:
+                for task in self.pending:
+                    self._bake_one(task)
+                    if self.failed:  # a bake that failed: still nothing in the scene
+                        self.discard()
+                        break
+                self.pending = []
         return self.pool.complete
+
+    def _fail(self, task, error):
+        self.failed.append((task["index"], task["seed"], str(error)))
+        self.errors.append(f"character {task['index']} (seed {task['seed']}): {error}")
+
+    def _bake_one(self, task):
+        t = self._clock()
+        try:
+            self.characters[task["index"]] = self._bake(task)
+        except (RuntimeError, ValueError, OSError, KeyError) as err:  # e.g. an unreadable result file
+            self._fail(task, f"{type(err).__name__}: {err}")
+        self.bake_s += self._clock() - t
+
+    def failure_line(self):
+        """One line: which characters failed and what was baked ("" when none failed)."""
+        if not self.failed:
+            return ""
+        which = "; ".join(f"character {k} (seed {seed}): {err}" for k, seed, err in sorted(self.failed))
+        what = ("nothing was baked (On Failure: Bake None)" if self.discarded
+                else f"baked the other {self.baked} of {self.count}")
+        return " ".join(f"{len(self.failed)} of {self.count} character(s) failed: {which}; {what}".split())
+
+    def discard(self):
+        """Bake none: remove what this crowd added to the scene (its characters, their actions and
+        arrows, its collection, a rig imported for it)."""
+        self.pool.cancel()
+        for k, arm in enumerate(self.characters):
+            if arm is not None:
+                remove_character(arm)
+                self.characters[k] = None
+        for coll in list(self.collection.children_recursive):
+            for obj in list(coll.objects):
+                bpy.data.objects.remove(obj)
+            bpy.data.collections.remove(coll)
+        for obj in list(self.collection.objects):
+            bpy.data.objects.remove(obj)
+        bpy.data.collections.remove(self.collection)
+        if self.imported_rig is not None:
+            remove_character(self.imported_rig)
+            self.imported_rig = None
+        self.discarded = True
 
     def _bake(self, task):
         k = task["index"]
@@ -314,6 +399,13 @@ class CrowdBake:
         (x, y), phi = self.positions[k], float(self.facings[k])
         name = f"{self.rig.name}_crowd_{k:03d}"
         arm = duplicate_rig(self.rig, self.collection, name)
+        try:
+            return self._bake_onto(arm, task, result, name, x, y, phi)
+        except Exception:
+            remove_character(arm)  # no half-made character in the scene
+            raise
+
+    def _bake_onto(self, arm, task, result, name, x, y, phi):
         scale = tuple(self.rig.matrix_world.to_scale())
         arm.matrix_world = crowd_math.placement_matrix(x, y, phi, scale=scale).T.tolist()
         placed = crowd_math.place_result(result, x, y, phi)
@@ -355,4 +447,5 @@ class CrowdBake:
                 "ray_address": self.ray_address,
                 "mean_realtime_factor": round(float(np.mean(per)), 1) if per else None,
                 "crowd_realtime_factor": round(self.baked * self.seconds / wall, 1) if wall > 0 else None,
-                "errors": self.errors, "collection": self.collection.name}
+                "errors": self.errors, "failed": [k for k, _, _ in sorted(self.failed)],
+                "on_failure": self.on_failure, "collection": None if self.discarded else self.collection.name}

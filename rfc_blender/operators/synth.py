@@ -220,12 +220,15 @@ class RFC_OT_bake_crowd(_WorkModal, _JobOperator, bpy.types.Operator):
         return synthesis.CrowdBake(context, job_dir, rig, s.crowd_count, s.synth_seconds,
                                    layout=s.crowd_layout, spacing=s.crowd_spacing, area=tuple(s.crowd_area),
                                    facing=facing, seed=s.synth_seed, arrows=s.crowd_arrows,
-                                   newtons_per_metre=s.newtons_per_metre)
+                                   newtons_per_metre=s.newtons_per_metre, on_failure=s.crowd_on_failure)
 
     def done(self, context, crowd):
         fig = crowd.summary()
-        if crowd.errors:
-            self.report({"WARNING"}, f"{len(crowd.errors)} character(s) failed: {crowd.errors[0]}")
+        if crowd.discarded:
+            self.report({"ERROR"}, crowd.failure_line())
+            return {"CANCELLED"}
+        if crowd.failed:
+            self.report({"WARNING"}, crowd.failure_line())
         self.report({"INFO"}, f"Crowd of {fig['characters']} in '{fig['collection']}' ({fig['wall_s']:.0f} s; "
                               f"synthesis {fig['mean_realtime_factor']}x real time per character)")
         return {"FINISHED"}

@@ -154,6 +154,7 @@ def _draw_synth_bake(box, s, info):
     if s.crowd_facing != "random":
         col.prop(s, "crowd_facing_deg")
     col.prop(s, "crowd_arrows")
+    col.prop(s, "crowd_on_failure")
     col.operator("rfc.bake_crowd", icon="COMMUNITY").job_dir = job_dir
     if s.synth_progress:
         col.label(text=s.synth_progress, icon="TIME")
