@@ -14,7 +14,8 @@ def test_train_cancel_resume_done(tmp_path):
     assert out["iterations"] == list(range(1, 31)), "resume keeps counting"
     (first,), (second,) = out["preview_keys"]  # a new preview per curve version, the old one released
     assert first != second
-    assert out["evaluating_after_done"] and out["result_after_wait"], "the poller evaluates a finished job"
+    assert out["evaluating_after_done"] or not out["stale_when_done"], "the poller evaluates a finished job"
+    assert out["result_after_wait"], "a stale result is evaluated again"
     assert out["fraction_done"] == 1.0 and out["curve_image"] == [512, 320], "the 2x curve"
     assert out["rescanned"] == [[True, "done"]]
     assert "lacks the module 'torch'" in out["bare_message"]

@@ -79,6 +79,8 @@ def main(workdir):
     assert bpy.ops.rfc.resume_job(job_dir=info.job_dir) == {"FINISHED"}
     poll_until(training, info, lambda i: i.state == jobs.DONE)
     out["evaluating_after_done"] = jobs.evaluating(info.job_dir)
+    # Its result may already be the best policy's (evaluated at the cancel, no better one since).
+    out["stale_when_done"] = jobs.result_is_stale(info.job_dir)
     out["iterations"] = [r["iteration"] for r in info.records]
     out["fraction_done"] = info.fraction
     keys = []
