@@ -43,7 +43,8 @@ def main(zip_path, count, seconds):
     pkg = "bl_ext.user_default.rfc_blender.rfc_blender"
     bundled, synthesis, crowd_math = (sys.modules[f"{pkg}.{m}"] for m in ("bundled", "synthesis", "crowd_math"))
     prefs, bake, panel = sys.modules[f"{pkg}.prefs"], sys.modules[f"{pkg}.bake"], sys.modules[f"{pkg}.ui.panel"]
-    prefs.FALLBACK.python_path = sys.executable
+    # The installed add-on has its own preferences (FALLBACK is for a source-tree import).
+    prefs.get(bpy.context).python_path = prefs.FALLBACK.python_path = common.TRAIN_PYTHON
     for obj in list(bpy.data.objects):  # an empty scene: no armature to bake onto
         bpy.data.objects.remove(obj)
     out = {"synthesizers": list(bundled.synthesizers())}

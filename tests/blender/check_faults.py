@@ -6,7 +6,6 @@ usage: python check_faults.py WORKDIR BIG_BVH
 """
 import math
 import os
-import sys
 
 import common
 
@@ -91,7 +90,7 @@ def nan_in_an_action(bpy, workdir):
     fc = next(f for f in anim_compat.object_fcurves(obj) if f'"{bone}"' in f.data_path and "rotation" in f.data_path)
     fc.keyframe_points[3].co = (fc.keyframe_points[3].co[0], float("nan"))
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
-    prefs.FALLBACK.python_path = sys.executable
+    prefs.FALLBACK.python_path = common.TRAIN_PYTHON
     bpy.context.scene.rfc.armature = obj
     try:
         bpy.ops.rfc.train(iterations=1)

@@ -10,7 +10,6 @@ usage: python check_quality.py WORKDIR
 import json
 import os
 import shutil
-import sys
 import time
 from types import SimpleNamespace
 
@@ -88,7 +87,7 @@ def main(workdir):
     from rfc_blender import jobs, prefs, training
 
     prefs.FALLBACK.jobs_dir = os.path.join(workdir, "jobs")
-    prefs.FALLBACK.python_path = sys.executable
+    prefs.FALLBACK.python_path = common.TRAIN_PYTHON
     os.makedirs(prefs.FALLBACK.jobs_dir)
     bvh = write_walk_bvh(os.path.join(workdir, "walk.bvh"), frames=60)
     assert bpy.ops.rfc.import_bvh(filepath=bvh, mannequin=False) == {"FINISHED"}
