@@ -207,7 +207,7 @@ def evaluate_job(job_dir, which="auto"):
     which: 'best' (best.pt, the best evaluated while training), 'last' (policy.pt), or
     'auto' (best when there is one: a job is usable while it still trains)."""
     from .jobs import policy_file
-    from .jobs.checkpoint import load_policy, read_policy_meta
+    from .jobs.checkpoint import load_policy
     from .jobs.files import atomic_write, write_json
     from .training import build_problem, read_config_file
 
@@ -216,7 +216,7 @@ def evaluate_job(job_dir, which="auto"):
     path, chosen = policy_file(job_dir, which)
     policy = load_policy(path)
     run, metrics = evaluate_policy(job, hum, ref, policy, str(path))
-    meta = read_policy_meta(path)
+    meta = policy.meta  # the file's meta (iteration, samples): no second load
     metrics.update(policy=chosen, policy_iteration=meta.get("iteration"), policy_samples=meta.get("samples"))
     arrays = {k: v for k, v in run.items() if k not in ("fall_frame", "penetration")}
     arrays.update(ref_body_pos=ref.body_pos[:run["body_pos"].shape[0]], body_names=np.array(ref.body_names),

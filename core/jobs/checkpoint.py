@@ -191,10 +191,6 @@ def policy_file(job_dir, which="auto"):
     raise FileNotFoundError(f"{job_dir}: no {BEST} or {POLICY} (is this a trained job directory?)")
 
 
-def read_policy_meta(path):
-    """The meta dict stored in a policy file (iteration, samples, sizes, ...)."""
-    return _read_pt(path, "policy").get("meta", {})
-
 
 def load_policy(path):
     """InferencePolicy from a job directory or a policy.pt path: pol(obs) -> mean action."""
