@@ -52,7 +52,12 @@ def test_other_terms_by_hand():
 
 def test_presets_and_unknown_keys():
     assert reward_config("ballet-paper") == RewardConfig()  # the paper's weights are the dataclass defaults
-    assert reward_config("ballet").w_root_xy == 0.1
+    ballet = reward_config("ballet")
+    assert ballet.w_root_xy == 0.1
+    # The ballet residual regularizer still tells 200 N from 300 N (the paper's k=1 is ~0 at both):
+    at_200n, at_300n = (R.residual_term(np.array([[f / 100.0, 0, 0]]), ballet.k_residual)[0] for f in (200, 300))
+    assert at_200n > 0.6 and at_200n - at_300n > 0.1
+    assert R.residual_term(np.array([[2.0, 0, 0]]), RewardConfig().k_residual)[0] < 0.02
     dual = reward_config("dual")
     assert (dual.w_root_xy, dual.w_heading, dual.w_residual, dual.k_residual) == (0.1, 0.1, 0.15, 0.1)
     assert RewardConfig().w_heading == 0.0  # not in the paper's reward

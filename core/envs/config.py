@@ -53,7 +53,15 @@ REWARD_PRESETS = {
     # The paper's ballet weights plus the root's horizontal position (ours): without it the
     # reward is blind to where the dancer is, and a 10-minute 05_06 policy drifted 2 m
     # sideways (world MPJPE 1026 mm; 484 mm with this term and env.observe_target).
-    "ballet": dict(w_root_xy=0.1),
+    #
+    # Its residual regularizer is the dual preset's (k 0.1, weight 0.15), not the paper's (k 1,
+    # 0.05): exp(-|f / 100 N|^2) is ~0 from 200 N up, so above that residual force was free and
+    # 10-minute policies leaned on it for a third of body weight. Measured at 300 k samples,
+    # seed 0 (bench/bench_quality.py, frames tracked from frame 0 / world mm / % body weight):
+    # 05_06 71 f, 145 mm, 17 % against 51 f, 127 mm, 26 %; 35_17 38 f, 123 mm, 36 % against
+    # 36 f, 136 mm, 42 %; 02_01 plays whole at 100 k samples, 91 mm, 15 % against 120 k,
+    # 73 mm, 18 %. Weight 0.3 cut residual force further (05_06 10 %) but tracked less (49 f).
+    "ballet": dict(w_root_xy=0.1, w_residual=0.15, k_residual=0.1),
     "ballet-paper": {},
     # Dual-policy control (ours, measured on Bandai locomotion): the paper's weights plus the
     # forecast's path on the floor and its heading (without them the humanoid lagged 0.6 m
