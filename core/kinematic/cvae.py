@@ -10,7 +10,8 @@ past (B, p, D), future (B, f, D), z (B, z_dim).
     decoder          GRUCell, input [x_{k-1}, h_p, z], initial state MLP([h_p, z]);
                      x_k = x_{k-1} + Linear(state): a residual step from its own previous
                      output (autoregressive, also in training: no teacher forcing), x_{t-1} = last past frame
-    loss             ELBO with a fixed-variance Gaussian likelihood:
+    loss             ELBO with a fixed-variance Gaussian likelihood (in training, the past may
+                     carry noise, cfg.past_noise, so that simulated pasts forecast like real ones):
                      recon = mean over batch and frames of sum_D (x_hat - x)^2,
                      kl = mean over batch of KL(q || N(0, I)),  loss = recon + beta * kl
 """
@@ -18,6 +19,8 @@ import dataclasses
 
 import torch
 from torch import nn
+
+from ..config_util import ConfigError
 
 from .layers import small_residual_
 
@@ -42,6 +45,17 @@ class CVAEConfig:
     """Windows per gradient step."""
     grad_clip: float = 10.0
     """Max global gradient norm (0: no clipping)."""
+    past_noise: float = 0.0
+    """Std of Gaussian noise added to the (normalized) past in training; the future to forecast
+    stays clean. In dual-policy control every forecast after the first starts from a simulated
+    past, which is never exactly a clip's: without noise, 0.02 rad on the past's hinge angles
+    turned the forecast's path by more than 45 degrees in 17-38 % of windows (bench: the
+    synthesized walker fell about 20 frames into its second forecast, episode after episode)."""
+
+
+    def __post_init__(self):
+        if not self.past_noise >= 0:
+            raise ConfigError(f"cvae.past_noise must be >= 0 (std of normalized features), got {self.past_noise!r}")
 
 
 class CVAE(nn.Module):
@@ -86,6 +100,8 @@ class CVAE(nn.Module):
     def loss(self, window, generator=None):
         """window (B, p + f, D) -> (loss, {"recon", "kl", "loss"} floats)."""
         past, future = window[:, :self.past], window[:, self.past:]
+        if self.cfg.past_noise > 0 and self.training:
+            past = past + self.cfg.past_noise * torch.randn(past.shape, generator=generator, dtype=past.dtype)
         mu, logvar = self.encode(past, future)
         eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)
         z = mu + eps * torch.exp(0.5 * logvar)

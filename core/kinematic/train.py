@@ -63,8 +63,10 @@ def _resumable(job_dir, cfg_hash, fingerprint):
     if not path.exists():
         return None
     saved = _load(path)
-    if saved["meta"]["config_hash"] != cfg_hash:
-        changed = _diff(saved["meta"].get("fingerprint", {}), fingerprint)
+    old = saved["meta"].get("fingerprint")
+    # A setting added to the code since the checkpoint (e.g. cvae.past_noise) is no difference.
+    if saved["meta"]["config_hash"] != cfg_hash and (old is None or _diff(old, fingerprint, added_ok=True)):
+        changed = _diff(old or {}, fingerprint)
         raise ConfigError(f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
                           f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
     return saved
