@@ -1,7 +1,8 @@
 """The motion synthesizers that ship with the add-on: `models/<name>/` beside rfc_blender/.
 
 A bundled synthesizer is a synthesizer folder like a trained one (kinematic/ and control/,
-see synth_jobs) plus the clips it learned from (clips/, relative to its jobs), so Bake
+see synth_jobs) plus the clips it learned from packed in clips.npz (core.mocap.clipset:
+their qpos and the first clip's skeleton; no mocap files ship), so Bake
 Synthesis and Bake Crowd work on it right after install, with no training. Its folder is
 part of the installed extension and is only read: the synthesis results go to
 `<jobs folder>/bundled/<name>/synth/` instead (`results_dir`). When the scene has no
@@ -17,6 +18,8 @@ from .armature_build import build_armature
 from .engine import mocap
 
 MODELS_DIR = os.path.join(jobs.ENGINE_ROOT, "models")
+CLIPSET_FILE = mocap.clipset.FILE_NAME
+"""The synthesizer's clips, packed (core.mocap.clipset)."""
 RIG_PROP = "rfc_bundled_rig"
 """Custom property of an imported bundled rig: the synthesizer's name."""
 
@@ -50,11 +53,13 @@ def results_dir(context, job_dir):
 
 
 def rig_clip(job_dir):
-    """The clip whose skeleton the synthesizer's bodies are named after: its first clip."""
-    clips = sorted(f for f in os.listdir(os.path.join(job_dir, "clips")) if f.lower().endswith(".bvh"))
-    if not clips:
-        raise RuntimeError(f"{job_dir}: no clips/ to take the rig from")
-    return os.path.join(job_dir, "clips", clips[0])
+    """The clip whose skeleton the synthesizer's bodies are named after (a core Clip): the
+    source clip of its clips.npz, its first clip, from which its humanoid is built.
+    MocapFormatError naming the file when it is damaged."""
+    path = os.path.join(job_dir, CLIPSET_FILE)
+    if not os.path.exists(path):
+        raise RuntimeError(f"{job_dir}: no {CLIPSET_FILE} to take the rig from (python -m core pack-clips)")
+    return mocap.load_clipset(path).clip
 
 
 def is_rig(obj, name):
@@ -73,7 +78,7 @@ def find_rig(job_dir):
 def import_rig(context, job_dir, python=None):
     """A new armature of the synthesizer's skeleton (its first clip's, rest pose, no action)
     with the humanoid's mannequin; returns the object (active and selected)."""
-    clip = mocap.load(rig_clip(job_dir))
+    clip = rig_clip(job_dir)
     name = os.path.basename(os.path.normpath(job_dir))
     obj = build_armature(context, clip, name=f"{name}_rig", set_scene=False)
     action = obj.animation_data.action if obj.animation_data else None
@@ -91,7 +96,7 @@ def import_rig(context, job_dir, python=None):
 def ensure_rig(context, job_dir, obj=None, python=None):
     """The armature to bake a bundled synthesizer onto: obj when it has the synthesizer's
     skeleton, else one imported before, else a newly imported rig. (obj, imported: bool)."""
-    wanted = {j.name for j in mocap.load(rig_clip(job_dir)).skeleton.joints}
+    wanted = {j.name for j in rig_clip(job_dir).skeleton.joints}
     if obj is not None and obj.type == "ARMATURE" and wanted <= set(obj.data.bones.keys()):
         return obj, False
     found = find_rig(job_dir)

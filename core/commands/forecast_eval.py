@@ -23,9 +23,10 @@ def run(args):
     import torch
 
     from ..cli import CommandError
-    from ..kinematic.dataset import dataset_humanoid, expand_clips, load_clips
+    from ..kinematic.dataset import expand_clips, load_clips
     from ..kinematic.evaluate import compare, format_table
-    from ..kinematic.models import clip_paths, load_forecaster
+    from ..kinematic.model_data import model_clips, model_humanoid
+    from ..kinematic.models import load_forecaster
 
     from ..jobs.files import read_json
     from ..synthesis.forecast import dual_label, physics_forecaster
@@ -57,16 +58,16 @@ def run(args):
         paths = expand_clips(args.clips)
         dropped = [p for p in paths if os.path.basename(p) in trained]
         paths = [p for p in paths if os.path.basename(p) not in trained]
-    else:
-        paths, dropped = clip_paths(models[0][1], held_out=True), []
-    if not paths:
-        raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
-    trained_on = models[0][1].meta["job"]["data"]
-    # held-out clips prepared as the models' training clips were (older models: unrepaired)
-    align = trained_on.get("align_hinges", False)
-    data = load_clips(paths, args.asf, trained_on["fps"], signature=first["signature"],
-                      repair=trained_on.get("repair", False), align=align,
-                      humanoid=dataset_humanoid(trained_on, first["signature"], models[0][1].job_dir) if align else None)
+        if not paths:
+            raise CommandError("no held-out clip to evaluate on (every given clip was used in training)")
+        trained_on = models[0][1].meta["job"]["data"]
+        # held-out clips prepared as the models' training clips were (older models: unrepaired)
+        align = trained_on.get("align_hinges", False)
+        data = load_clips(paths, args.asf, trained_on["fps"], signature=first["signature"],
+                          repair=trained_on.get("repair", False), align=align,
+                          humanoid=model_humanoid(models[0][1]) if align else None)
+    else:  # the first model's held-out clips (a shipped model: from its packed clips.npz)
+        dropped, data = [], model_clips(models[0][1], held_out=True)
     rows, info = compare(models, data, args.samples, args.stride, args.seed, dropped, physics)
     if args.json:
         print(json.dumps({"rows": rows, "info": info}, sort_keys=True))

@@ -20,22 +20,25 @@ def add_parser(subparsers):
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
-def model_clips(job_dir):
-    """ClipData of the clips a kinematic job, a dual job or a synthesizer folder learned from."""
+def model_forecaster(job_dir):
+    """The trained forecaster of a kinematic job, a dual job or a synthesizer folder."""
     import os
 
-    from ..kinematic.dataset import load_clips
-    from ..kinematic.models import clip_paths, load_forecaster
+    from ..kinematic.models import load_forecaster
     from ..synthesis.job import load_dual_job
 
     if os.path.exists(os.path.join(job_dir, "kinematic", "model.pt")):
         job_dir = os.path.join(job_dir, "kinematic")
     elif not os.path.exists(os.path.join(job_dir, "model.pt")):
         job_dir = load_dual_job(job_dir).kinematic_dir
-    fc = load_forecaster(job_dir)
-    d = fc.meta["job"]["data"]
-    return load_clips(clip_paths(fc), d.get("asf"), d["fps"], signature=fc.meta.get("signature"),
-                      repair=d.get("repair", False), align=d.get("align_hinges", False))
+    return load_forecaster(job_dir)
+
+
+def model_clips(job_dir):
+    """ClipData of the clips a kinematic job, a dual job or a synthesizer folder learned from."""
+    from ..kinematic.model_data import model_clips as forecaster_clips
+
+    return forecaster_clips(model_forecaster(job_dir))
 
 
 def measure(data):

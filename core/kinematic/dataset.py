@@ -117,6 +117,9 @@ class ClipData:
     fps: float
     repairs: dict = dataclasses.field(default_factory=dict)
     """{clip name: [core.mocap.repair.Repair]} of the clips that had glitches."""
+    source: object = None
+    """The core.mocap Clip the humanoid was built from (the first clip, repaired, at its own
+    rate), or None when the humanoid was given: what core.mocap.clipset stores to rebuild it."""
 
     @property
     def layout(self):
@@ -158,7 +161,7 @@ def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=
 
     if not paths:
         raise DatasetError("no clips given")
-    out_q, names, repairs = [], [], {}
+    out_q, names, repairs, source = [], [], {}, None
     for path in paths:
         clip = load(path, asf=asf) if str(path).lower().endswith(".amc") else load(path)
         if repair:
@@ -170,7 +173,7 @@ def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=
             signature = sig
         check_signature(sig, signature, path)
         if humanoid is None:
-            humanoid = build(clip)
+            humanoid, source = build(clip), clip
         clip = clip.resample(fps) if abs(clip.fps - fps) > 1e-9 else clip
         if clip.frames < 2:
             raise DatasetError(f"{path}: {clip.frames} frame(s) is too short")
@@ -181,7 +184,28 @@ def load_clips(paths, asf=None, fps=30.0, humanoid=None, signature=None, repair=
     if align:
         align_to_humanoid(out_q, humanoid, np.deg2rad(HumanoidConfig().limit_margin_deg))
     out_f = [features(q, fps).astype(np.float32) for q in out_q]
-    return ClipData(list(paths), names, out_q, out_f, humanoid, signature, float(fps), repairs)
+    return ClipData(list(paths), names, out_q, out_f, humanoid, signature, float(fps), repairs, source)
+
+
+def clipset_data(cs, path, names=None):
+    """ClipData of a core.mocap.clipset ClipSet read from `path` (its clips `names`, default
+    all, in the set's order), as load_clips gave them: the humanoid built from the set's
+    source clip and, when the set was aligned, its joint ranges widened to hold these clips
+    (load_clips with a humanoid given widens over the clips it loads, no more)."""
+    from ..humanoid import build
+
+    index = {n: i for i, n in enumerate(cs.names)}
+    missing = [n for n in (names or ()) if n not in index]
+    if missing:
+        raise DatasetError(f"{path}: has no clip {', '.join(missing)}")
+    picked = [index[n] for n in names] if names is not None else list(range(len(cs.names)))
+    qpos = [cs.qpos[i].copy() for i in picked]
+    humanoid = build(cs.clip)
+    if cs.align:  # the stored hinges are already on the humanoid's turns: only the ranges widen
+        fit_limits_to_qpos(humanoid, qpos, np.deg2rad(HumanoidConfig().limit_margin_deg))
+    feats = [features(q, cs.fps).astype(np.float32) for q in qpos]
+    return ClipData([os.path.join(str(path), cs.names[i]) for i in picked], [cs.names[i] for i in picked], qpos,
+                    feats, humanoid, skeleton_signature(cs.clip.skeleton), cs.fps, source=cs.clip)
 
 
 def dataset_humanoid(data, signature=None, job_dir="."):

@@ -12,9 +12,10 @@ from .asf import parse_asf
 from .bvh import parse_bvh
 from .clip import Clip, Joint, Motion, Skeleton
 from .clipfile import load_clip, save_clip
+from .clipset import ClipSet, load_clipset, save_clipset
 from .convert import UNITS_M, figure_height_m, rescaled, scale_note, to_metres_z_up
 
-__all__ = ["load", "save_clip", "load_clip", "Clip", "Joint", "Motion", "Skeleton", "MocapFormatError", "UNITS_M", "find_asf",
+__all__ = ["load", "save_clip", "load_clip", "ClipSet", "load_clipset", "save_clipset", "Clip", "Joint", "Motion", "Skeleton", "MocapFormatError", "UNITS_M", "find_asf",
            "figure_height_m", "scale_note"]
 
 

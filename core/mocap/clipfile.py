@@ -25,6 +25,15 @@ _REQUIRED = ("format", "version", "joint_names", "parents", "offsets", "has_tran
 
 def save_clip(clip, path):
     """Write `clip` to `path` (.npz, uncompressed) and return the path."""
+    arrays = clip_arrays(clip)
+    with open(path, "wb") as f:
+        np.savez(f, **arrays)
+    return path
+
+
+def clip_arrays(clip):
+    """{key: plain array} of `clip`, the content of a clip file (also stored inside other
+    files, e.g. core.mocap.clipset, under a key prefix)."""
     joints = clip.skeleton.joints
     ndof = clip.skeleton.ndof
     limits = np.zeros((ndof, 2))
@@ -32,7 +41,7 @@ def save_clip(clip, path):
         if j.limits is not None and len(j.dof_names):
             limits[sl] = np.asarray(j.limits, float).reshape(-1, 2)
     ends = [np.asarray(e, float) for j in joints for e in j.end_sites]
-    arrays = dict(
+    return dict(
         format=np.array(FORMAT), version=np.array(VERSION),
         joint_names=np.array([j.name for j in joints], dtype=str),
         parents=np.array([j.parent for j in joints], dtype=np.int64),
@@ -51,9 +60,6 @@ def save_clip(clip, path):
         source=np.array(str(clip.source)), up_axis=np.array(str(clip.up_axis)), units=np.array(str(clip.units)),
         scale=np.array(float(clip.scale)),
     )
-    with open(path, "wb") as f:
-        np.savez(f, **arrays)
-    return path
 
 
 def load_clip(path):
@@ -64,9 +70,15 @@ def load_clip(path):
             data = {k: z[k] for k in z.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
         raise MocapFormatError(path, f"not a readable .npz clip ({e})") from None
+    return clip_from_arrays(data, path)
+
+
+def clip_from_arrays(data, path, what="clip file"):
+    """The Clip of `clip_arrays` output `data` read from `path`; MocapFormatError naming
+    the file and the problem when keys are missing or the arrays do not fit together."""
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
-        raise MocapFormatError(path, f"not an RFC clip file: missing {', '.join(missing)}")
+        raise MocapFormatError(path, f"not an RFC {what}: missing {', '.join(missing)}")
     if str(data["format"]) != FORMAT or int(data["version"]) > VERSION:
         raise MocapFormatError(path, f"unsupported clip format {str(data['format'])!r} version {int(data['version'])}")
     try:

@@ -116,15 +116,11 @@ def floor_lift(humanoid, clips):
 
 def build_dual(job):
     """The humanoid, clips (the kinematic model's), split, forecaster and floor lift of a job."""
-    from ..kinematic.dataset import job_relative, load_clips
-    from ..kinematic.models import clip_paths, load_forecaster
+    from ..kinematic.model_data import model_clips
+    from ..kinematic.models import load_forecaster
 
     fc = load_forecaster(job.kinematic_dir)
-    d = fc.meta["job"]["data"]
-    asf = job_relative([d["asf"]], fc.job_dir)[0] if d.get("asf") else None
-    clips = load_clips(clip_paths(fc), asf, d.get("fps", 30.0), signature=fc.meta.get("signature"),
-                       repair=d.get("repair", False), align=d.get("align_hinges", False))
-    # ^ the clips as the model saw them (older models: unrepaired, unaligned)
+    clips = model_clips(fc)  # as the model saw them (a shipped model: from its packed clips.npz)
     train_names = set(fc.meta.get("train_clips") or clips.names)
     train = [i for i, n in enumerate(clips.names) if n in train_names]
     test = [i for i in range(len(clips.names)) if i not in train]

@@ -5,9 +5,11 @@
 #   models/cmu_locomotion/train.sh run        the same in the foreground
 #   models/cmu_locomotion/train.sh snapshot   copy what synthesis and resume need into this folder
 #   models/cmu_locomotion/train.sh status     the live jobs' last progress lines
+#   models/cmu_locomotion/train.sh restore    only restore the live jobs if missing
 #
 # The live job folders are $LIVE/{clips,kinematic,control} (default ../rfc_jobs/cmu_locomotion
-# beside the repository: outside any repo, so logs and temporary files never get committed).
+# beside the repository: outside any repo, so logs and temporary files never get committed);
+# $LIVE/clips is restored from $MOCAP (default ../shared/mocap/cmu_locomotion), never from here.
 # When $LIVE has no kinematic model (a new machine), it is restored from this folder's
 # snapshot, and the control policy resumes from the snapshot's checkpoint; with no snapshot
 # at all both stages start from scratch. Budgets are totals over every resume:
@@ -19,13 +21,24 @@ HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 REPO="$(cd "$HERE/../.." && pwd)"
 LIVE="${LIVE:-$(dirname "$REPO")/rfc_jobs/cmu_locomotion}"
 PY="${PY:-$REPO/.venv/bin/python}"
+MOCAP="${MOCAP:-$(dirname "$REPO")/shared/mocap/cmu_locomotion}"
 KINEMATIC_MINUTES="${KINEMATIC_MINUTES:-10}"
 CONTROL_MINUTES="${CONTROL_MINUTES:-600}"
 core() { (cd "$REPO" && nice -n 10 "$PY" -m core "$@"); }
 
 restore() {
   mkdir -p "$LIVE"
-  if [ ! -d "$LIVE/clips" ]; then cp -r "$HERE/clips" "$LIVE/clips"; fi
+  # the live jobs train on the mocap files themselves (their configs name ../clips/*.bvh);
+  # the repository never holds them (it ships clips.npz, packed from them): from ../shared
+  if [ ! -d "$LIVE/clips" ]; then
+    if [ ! -d "$MOCAP" ] || ! ls "$MOCAP"/*.bvh >/dev/null 2>&1; then
+      echo "error: $MOCAP: no BVH clips to restore $LIVE/clips from (the CMU locomotion takes," \
+           "README.md beside this script; set MOCAP=DIR to take them from elsewhere)" >&2
+      exit 1
+    fi
+    echo "restoring $LIVE/clips from $MOCAP"
+    rm -rf "$LIVE/clips.tmp" && mkdir "$LIVE/clips.tmp" && cp "$MOCAP"/*.bvh "$LIVE/clips.tmp/" && mv "$LIVE/clips.tmp" "$LIVE/clips"
+  fi
   for stage in kinematic control; do
     if [ ! -e "$LIVE/$stage/config.json" ] && [ -e "$HERE/$stage/config.json" ]; then
       echo "restoring $LIVE/$stage from $HERE/$stage"
@@ -58,13 +71,16 @@ snapshot() {
   if grep -q '"state": "done"' "$LIVE/kinematic/status.json" 2>/dev/null; then ckpt=(--no-checkpoint); fi
   core snapshot "$LIVE/kinematic" "$HERE/kinematic" "${ckpt[@]}"
   core snapshot "$LIVE/control" "$HERE/control"
+  # the clips the snapshot's model learned from, packed as it saw them (what synthesis reads)
+  core pack-clips "$HERE" --source "$LIVE/clips"
   du -sh "$HERE"
 }
 
 case "${1:-}" in
   run) train ;;
+  restore) restore ;;
   start)
-    mkdir -p "$LIVE"
+    restore  # in the foreground, so that missing clips are an error here, not in the log
     nohup "$0" run >>"$LIVE/train.log" 2>&1 &
     echo $! >"$LIVE/train.pid"
     echo "training in the background: pid $(cat "$LIVE/train.pid"), log $LIVE/train.log" ;;
@@ -73,5 +89,5 @@ case "${1:-}" in
     for stage in kinematic control; do
       echo "== $stage"; tail -n 1 "$LIVE/$stage/progress.jsonl" 2>/dev/null | cut -c1-300 || true
     done ;;
-  *) sed -n 2,15p "$0"; exit 2 ;;
+  *) sed -n 2,18p "$0"; exit 2 ;;
 esac
