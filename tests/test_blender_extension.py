@@ -39,8 +39,9 @@ def test_zip_ships_addon_and_engine_only(built_zip):
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
     assert "rfc_blender/anim_compat.py" in names and "core/mocap/__init__.py" in names
     shipped = {n for n in names if n.startswith("models/")}
-    for n in ("kinematic/model.pt", "control/policy.pt", "control/config.json", "clips/35_01.bvh", "README.md"):
+    for n in ("kinematic/model.pt", "control/policy.pt", "control/config.json", "clips.npz", "README.md"):
         assert f"models/cmu_locomotion/{n}" in shipped, n
+    assert not [n for n in names if n.lower().endswith((".bvh", ".amc", ".asf"))], "no mocap files ship"
     assert not [n for n in shipped if "checkpoint" in n], "resume state stays in the repository"
     proc = extension_cli("validate", built_zip)
     assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -69,12 +69,13 @@ def test_foot_sides():
 def test_clip_gait_of_cmu_walks_on_the_humanoid():
     """The mocap ruler (core gait) on real CMU walks: their speed, straight path, and both
     feet standing about as often (the feet are built from frames where each is flat)."""
-    from core.kinematic.dataset import load_clips
+    from core.kinematic.dataset import clipset_data
+    from core.mocap.clipset import load_clipset
     from core.synthesis.gait import clip_run
     from conftest import ROOT
 
-    paths = [ROOT / "models" / "cmu_locomotion" / "clips" / f"35_0{k}.bvh" for k in (1, 2)]
-    data = load_clips(paths, None, 30.0)
+    path = ROOT / "models" / "cmu_locomotion" / "clips.npz"  # the shipped model's clips, packed
+    data = clipset_data(load_clipset(path), path, ["35_01.bvh", "35_02.bvh"])
     figs = [gait_figures(clip_run(data.humanoid, q, data.fps)) for q in data.qpos]
     for f in figs:
         assert 1.0 < f["speed_m_s"] < 1.4
