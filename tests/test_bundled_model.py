@@ -88,11 +88,10 @@ def test_gait_and_table1_of_the_shipped_model_read_its_packed_clips(tmp_path):
     proc = core("gait", "--model", model, "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["pooled"]["clips"] == 41
-    from core.kinematic.model_data import model_clips
-    from core.kinematic.models import load_forecaster
-
-    held = model_clips(load_forecaster(model / "kinematic"), held_out=True)
-    assert held.names == ["35_04.bvh", "35_13.bvh", "35_31.bvh", "36_01.bvh", "38_02.bvh", "39_12.bvh"]
+    proc = core("forecast-eval", model / "kinematic", "--samples", 2, "--stride", 30, "--json")
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)["info"]
+    assert info["eval_clip_names"] == ["35_04.bvh", "35_13.bvh", "35_31.bvh", "36_01.bvh", "38_02.bvh", "39_12.bvh"]
 
 
 def test_held_out_packed_clips_are_the_held_out_mocap_files():

@@ -2,6 +2,7 @@
 
     poses.py     qpos <-> per-frame pose features in the humanoid's heading frame
     dataset.py   clips of one skeleton -> features, clip-disjoint split, (p + f)-frame windows
+    model_data.py  the clips a trained model learned from (its packed clips.npz, or its files)
     cvae.py      the CVAE kinematic policy kappa(x[t:t+f] | x[t-p:t], z) (ELBO, Eq. 6)
     erd.py       ERD-style deterministic recurrent forecaster (baseline)
     aclstm.py    auto-conditioned LSTM (baseline)

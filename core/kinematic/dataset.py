@@ -1,6 +1,7 @@
 """Clips of one skeleton -> pose features, a clip-disjoint train/test split, and windows.
 
     data = load_clips(paths, asf=None, fps=30)       # ClipData: names, qpos, feats, humanoid
+    data = clipset_data(load_clipset(p), p)           # the same from a packed core.mocap.clipset
     train, test = split_clips(names, DataConfig())   # deterministic, by clip, per motion kind
     windows = Windows.from_clips(data, train_idx, past=30, future=60, stride=1)
     batch = windows.gather(idx)                       # (n, past + future, D) features
