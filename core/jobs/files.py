@@ -1,13 +1,11 @@
-"""The job directory's file names and atomic writes (temp file in the same dir + os.replace).
+"""The job directory's file names, and its atomic writes (core.atomic: temp file + os.replace).
 
 A reader (the add-on, polling) sees either the old or the new complete file, never a torn
 one; a killed writer leaves at most a stray `.tmp-*` file, which is ignored.
 """
 import json
-import os
-import pathlib
-import tempfile
 
+from ..atomic import atomic_write  # noqa: F401 (here since the job files were its first users)
 from ..errors import JobFileError
 
 STATUS = "status.json"
@@ -26,24 +24,6 @@ BEST_META = "best.json"
 """best.pt's evaluation record (one line of evals.jsonl)."""
 EVALS = "evals.jsonl"
 """One line per evaluation made while training (core.jobs.evals)."""
-
-
-def atomic_write(path, write_fn, mode="wb"):
-    """Write `path` atomically; write_fn(fileobj) writes the content."""
-    path = pathlib.Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode) as f:
-            write_fn(f)
-            f.flush()
-            os.fsync(f.fileno())  # content on disk before the rename makes it visible
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def write_json(path, obj):

@@ -24,6 +24,7 @@ import zlib
 
 import numpy as np
 
+from ..atomic import atomic_write
 from ..errors import MocapFormatError
 from .clipfile import clip_arrays, clip_from_arrays
 
@@ -51,8 +52,6 @@ class ClipSet:
 
 def save_clipset(cs, path):
     """Write `cs` to `path` atomically (compressed .npz; a temp file renamed over it)."""
-    from ..jobs.files import atomic_write
-
     arrays = dict(format=np.array(FORMAT), version=np.array(VERSION),
                   names=np.array([str(n) for n in cs.names], dtype=str),
                   frames=np.array([q.shape[0] for q in cs.qpos], dtype=np.int64),
