@@ -8,7 +8,7 @@ from core.jobs import Budget, read_progress
 from core.kinematic.dataset import load_clips
 from core.kinematic.models import KinematicJobConfig, forecast_qpos, load_forecaster
 from core.kinematic.train import train_kinematic
-from kinematic_fixtures import clip_paths, tiny_job
+from kinematic_fixtures import TINY_NETS, clip_paths, tiny_job
 
 torch.set_num_threads(1)
 
@@ -64,3 +64,24 @@ def test_resume_refuses_changed_settings(tmp_path, data):
         train_kinematic(other, Budget(iterations=2), tmp_path / "j", resume=True, data=data)
     with pytest.raises(ConfigError, match="unknown"):
         from_dict(KinematicJobConfig, {"modle": "erd"})
+
+
+def test_cvae_past_noise_only_in_training(data):
+    """cvae.past_noise perturbs the past of training windows (seeded), never a forecast's."""
+    from core.kinematic.cvae import CVAE, CVAEConfig
+
+    cfg = from_dict(KinematicJobConfig, tiny_job("cvae")).cvae
+    dim = data.layout.dim
+    noisy, clean = (CVAE(dim, 30, 60, CVAEConfig(**{**cfg.__dict__, "past_noise": n})) for n in (0.5, 0.0))
+    clean.load_state_dict(noisy.state_dict())
+    window = torch.from_numpy(np.asarray(data.feats[0][None, :90], np.float32))
+    loss = lambda m: m.loss(window, torch.Generator().manual_seed(0))[0].item()  # noqa: E731
+    noisy.train(), clean.train()
+    assert loss(noisy) == loss(noisy) and abs(loss(noisy) - loss(clean)) > 1e-3
+    noisy.eval(), clean.eval()
+    assert loss(noisy) == pytest.approx(loss(clean), rel=1e-6)  # the test loss sees the clean past
+    past = window[:, :30]
+    f_noisy = noisy.forecast(past, 2, torch.Generator().manual_seed(1))
+    torch.testing.assert_close(f_noisy, clean.forecast(past, 2, torch.Generator().manual_seed(1)))
+    with pytest.raises(ConfigError, match="past_noise"):
+        from_dict(KinematicJobConfig, tiny_job("cvae", cvae={**TINY_NETS["cvae"], "past_noise": -0.1}))
