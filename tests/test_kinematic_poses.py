@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from core.kinematic.evaluate import angle_errors, diversity, zero_velocity
-from core.kinematic.poses import PoseLayout, features, heading, root_start, to_qpos, yaw_quat
+from core.kinematic.poses import PoseLayout, features, heading, moved_to, root_start, to_qpos, yaw_quat
 from core.rotations import quat_mul
 from kinematic_fixtures import clip_paths
 
@@ -54,6 +54,23 @@ def test_round_trip_spinning_root_across_pi():
     rot[:, 3:7] = quat_mul(yaw_quat(np.full(n, 1.0)), qpos[:, 3:7])
     np.testing.assert_allclose(features(rot, 30.0), f, atol=1e-9)
     assert abs(heading(yaw_quat(np.array(0.5))) - 0.5) < 1e-12
+
+
+def test_moved_to_puts_the_last_frame_there_and_keeps_the_features():
+    rng = np.random.default_rng(1)
+    n = 40
+    qpos = np.zeros((n, 7 + 3))
+    qpos[:, 3:7] = yaw_quat(np.linspace(2.8, 3.6, n))  # heading crosses +-pi
+    qpos[:, 0:3] = np.cumsum(rng.normal(size=(n, 3)), axis=0) * 0.03 + [5.0, -2.0, 0.9]
+    qpos[:, 7:] = rng.normal(size=(n, 3))
+    moved = moved_to(qpos, [0.5, 1.5], -1.0)
+    xy, h = root_start(moved[-1])
+    np.testing.assert_allclose(xy, [0.5, 1.5], atol=1e-12)
+    assert abs((h + 1.0 + np.pi) % (2 * np.pi) - np.pi) < 1e-9
+    np.testing.assert_array_equal(moved[:, 2], qpos[:, 2])
+    np.testing.assert_array_equal(moved[:, 7:], qpos[:, 7:])
+    np.testing.assert_allclose(features(moved, 30.0), features(qpos, 30.0), atol=1e-9)
+    np.testing.assert_allclose(np.diff(moved[:, :2], axis=0).std(), np.diff(qpos[:, :2], axis=0).std(), rtol=0.5)
 
 
 def test_angle_errors_hand_case():

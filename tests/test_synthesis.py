@@ -70,6 +70,28 @@ def test_leaving_the_data_heights_upwards_ends_an_episode(dual_job):
     assert not info["flew"][1]
 
 
+def test_a_restart_gets_up_where_the_humanoid_is(dual_job):
+    from core.kinematic.poses import root_start
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
+
+    job = load_dual_job(dual_job)
+    env = make_dual_env(job, build_dual(job), num_envs=1, segments=0, num_threads=1, init_noise=0.0)
+    env.auto_reset = False
+    env.reset(seed=4)
+    for _ in range(10):
+        env.step(np.zeros((1, env.act_dim)))
+    env.datas[0].qpos[0:2] += [3.0, -4.0]  # somewhere the data never was
+    xy, h = root_start(env.datas[0].qpos)
+    env.restart_in_place(0)
+    env._observe(env._gather())
+    new_xy, new_h = root_start(env.datas[0].qpos)
+    np.testing.assert_allclose(new_xy, xy, atol=1e-9)
+    assert abs((new_h - h + np.pi) % (2 * np.pi) - np.pi) < 1e-9
+    # the history and the forecast were moved along: the forecast starts where the body is
+    np.testing.assert_allclose(env.history[0, -1, :2], xy, atol=1e-9)
+    assert np.linalg.norm(env.seg["qpos"][0, 1, :2] - xy) < 0.2
+
+
 def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
     outs = []
     for seed in (1, 2):

@@ -120,6 +120,18 @@ def root_start(qpos_frame):
     return q[0:2].copy(), float(heading(q[ROOT_QUAT] / np.linalg.norm(q[ROOT_QUAT])))
 
 
+def moved_to(qpos, xy, new_heading):
+    """qpos (F, nq) moved rigidly on the floor (turned about world z, then shifted) so that
+    its last frame's root stands at `xy` (2,) m facing `new_heading` rad; heights and hinge
+    angles unchanged. The features of the result equal those of qpos."""
+    q = np.array(qpos, float)
+    last_xy, last_heading = root_start(q[-1])
+    turn = new_heading - last_heading
+    q[:, 0:2] = np.einsum("ij,fj->fi", _rot_z(turn), q[:, 0:2] - last_xy) + np.asarray(xy, float)
+    q[:, ROOT_QUAT] = quat_mul(yaw_quat(np.full(q.shape[0], turn)), q[:, ROOT_QUAT])
+    return q
+
+
 def to_qpos(feats, fps, start_xy, start_heading):
     """Integrate features (T, D) of the frames after a known frame back to world qpos (T, nq).
 

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from ..envs.imitation import ImitationEnv, tracking_arrays, tracking_obs
+from ..kinematic.poses import moved_to, root_start
 from .segments import reference_from_qpos
 
 
@@ -52,12 +53,21 @@ class DualEnv(ImitationEnv):
         self._pending = []
 
     # ---- episodes and segments -----------------------------------------------------------
-    def _new_episode(self, i):
+    def _new_episode(self, i, in_place=False):
         c = self.train[self.rng.integers(len(self.train))]
         q = self.clips.qpos[c]
         s = int(self.rng.integers(self.past, q.shape[0]))
-        self.start_from_past(i, q[s - self.past:s])
+        past = q[s - self.past:s]
+        if in_place:
+            past = moved_to(past, *root_start(self.datas[i].qpos))
+        self.start_from_past(i, past)
         self._pending.append(i)  # forecast in one batch with the other new episodes (see _observe)
+
+    def restart_in_place(self, i):
+        """A new episode for env i from a fresh stretch of the data, moved on the floor to
+        where env i's humanoid is and turned to its heading: a synthesized character that
+        falls gets up where it fell, instead of jumping to the data's coordinates (~1.5 m)."""
+        self._new_episode(i, in_place=True)
 
     def start_from_past(self, i, past_qpos, noise=True):
         """Env i at the last frame of `past_qpos` (p, nq, unlifted data coordinates), with

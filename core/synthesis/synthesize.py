@@ -6,7 +6,8 @@
 writes nothing itself; `save_result` writes the evaluate layout (qpos, body_pos, body_quat,
 residual_force, residual_point, foot_contact, ref_body_pos, body_names, fps), so the same
 bake code applies. A fall is counted and the character restarts from a fresh stretch of
-the data, so the result always has the length asked for. `falls` counts every restart; of
+the data, moved to where it fell and turned to its heading, so the result always has the
+length asked for. `falls` counts every restart; of
 them, `flights` left the data's root heights upwards (residual forces lifting the body off,
 core.synthesis.dual_env) and `blowups` were simulations MuJoCo found unstable;
 `restart_frames` says where each restart happened.
@@ -79,7 +80,7 @@ def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
         ref_pos.append(env._ref_now()["qpos"][0, :3].copy())
         if done[0]:
             ends.append((k + 1, "blowup" if info["unstable"][0] else "flight" if info["flew"][0] else "fall"))
-            env._new_episode(0)
+            env.restart_in_place(0)
             obs = env._observe(env._gather())[0]
         if progress and k % 300 == 0:
             progress(k, steps)
