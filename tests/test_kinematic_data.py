@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from conftest import mocap
-from core.kinematic.dataset import (DataConfig, DatasetError, Normalizer, Windows, load_clips, motion_kind,
+from core.kinematic.dataset import (STILL_STD, DataConfig, DatasetError, Normalizer, Windows, load_clips, motion_kind,
                                     split_clips)
 from kinematic_fixtures import BANDAI, clip_paths
 
@@ -42,7 +42,28 @@ def test_windows_and_normalizer(data):
     norm = Normalizer.fit(data.feats[i] for i in train)
     z = norm.encode(np.concatenate([data.feats[i] for i in train]))
     assert np.abs(z.mean(0)).max() < 1e-3
-    np.testing.assert_allclose(norm.decode(z), np.concatenate([data.feats[i] for i in train]), atol=1e-4)
+    frames = np.concatenate([data.feats[i] for i in train])
+    moving = norm.std >= STILL_STD
+    np.testing.assert_allclose(norm.decode(z)[:, moving], frames[:, moving], atol=1e-4)
+    # features still in the data come back as their mean, within a few of their tiny stds
+    assert np.abs(norm.decode(z)[:, ~moving] - frames[:, ~moving]).max() < 5 * STILL_STD
+
+
+def test_features_still_in_the_data_encode_to_their_mean():
+    """A hinge the data never moves must not turn a simulated wobble into a huge input."""
+    rng = np.random.default_rng(0)
+    frames = rng.normal(size=(500, 4)).astype(np.float32)
+    frames[:, 2] = 0.25  # still in every training frame
+    frames[:, 3] = 0.5 + 0.002 * rng.normal(size=500)  # all but still (0.1 degree)
+    norm = Normalizer.fit([frames])
+    wobbling = frames[:3].copy()
+    wobbling[:, 2:] += 0.03  # the simulated humanoid moves them a little
+    z = norm.encode(wobbling)
+    np.testing.assert_array_equal(z[:, 2:], 0.0)
+    np.testing.assert_allclose(z[:, :2], (wobbling[:, :2] - norm.mean[:2]) / norm.std[:2], rtol=1e-6)
+    # a saved model (mean and std only) encodes the same after loading
+    again = Normalizer.from_state_dict(norm.state_dict())
+    np.testing.assert_array_equal(again.encode(wobbling), z)
 
 
 def test_short_clip_skipped(data):

@@ -47,10 +47,11 @@ class CVAEConfig:
     """Max global gradient norm (0: no clipping)."""
     past_noise: float = 0.0
     """Std of Gaussian noise added to the (normalized) past in training; the future to forecast
-    stays clean. In dual-policy control every forecast after the first starts from a simulated
-    past, which is never exactly a clip's: without noise, 0.02 rad on the past's hinge angles
-    turned the forecast's path by more than 45 degrees in 17-38 % of windows (bench: the
-    synthesized walker fell about 20 frames into its second forecast, episode after episode)."""
+    stays clean. In dual-policy control every forecast after an episode's first starts from a
+    simulated past, which is never exactly a clip's. The bundled model has 0.1; measured on
+    simulated pasts (after the still-feature fix, core.kinematic.dataset.STILL_STD) its
+    forecasts keep the walker's direction as well as a model without it (median 10 against 12
+    degrees off), so the gain, if any, is small."""
 
 
     def __post_init__(self):

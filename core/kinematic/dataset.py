@@ -299,9 +299,19 @@ class Windows:
         return self.frames[self.starts[np.asarray(idx)][:, None] + np.arange(self.length)]
 
 
+STILL_STD = 0.01
+"""A feature whose std over the training frames is below this (0.6 degrees of a hinge angle)
+is still in the data, and is encoded as its mean (0) whatever the input. The CMU takes hold
+12 hinges (4 three-axis joints) exactly still; the simulated humanoid moves them a few
+hundredths of a radian, which the data's ~0 std turned into 20-35 std inputs, so every
+forecast made from a simulated past (all but an episode's first) was off: in synthesis its
+path turned more than 45 degrees from the walker's in 64 % of them (0 % from data pasts)."""
+
+
 @dataclasses.dataclass
 class Normalizer:
-    """Per-feature mean and std (D,) of the training frames; std floored at `floor`."""
+    """Per-feature mean and std (D,) of the training frames; std floored at `floor`; features
+    still in the data (std < STILL_STD) encode to 0."""
 
     mean: np.ndarray
     std: np.ndarray
@@ -312,7 +322,9 @@ class Normalizer:
         return cls(x.mean(axis=0).astype(np.float32), np.maximum(x.std(axis=0), floor).astype(np.float32))
 
     def encode(self, x):
-        return (x - self.mean) / self.std
+        z = (x - self.mean) / self.std
+        z[..., self.std < STILL_STD] = 0.0
+        return z
 
     def decode(self, x):
         return x * self.std + self.mean
