@@ -76,6 +76,19 @@ def _diff(a, b, prefix="", added_ok=False):
     return keys
 
 
+def check_resumable(job_dir, meta, cfg_hash, fingerprint):
+    """ConfigError naming the keys that differ when checkpoint `meta` was written with other
+    settings than (cfg_hash, fingerprint). A setting added to the code since the checkpoint is
+    no difference: the job's loader gives it the value the job had (e.g.
+    core.synthesis.job.resolve_dual for saved jobs, a new field's default)."""
+    old = meta.get("fingerprint")
+    if meta["config_hash"] != cfg_hash and (old is None or _diff(old, fingerprint, added_ok=True)):
+        changed = _diff(old or {}, fingerprint)
+        raise ConfigError(
+            f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
+            f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
+
+
 def _load_compatible(job_dir, cfg_hash, fingerprint):
     """(checkpoint to resume from or None if there is none yet, note: None or the line saying
     that checkpoint.pt was damaged and the previous one is used); ConfigError if it was
@@ -83,15 +96,7 @@ def _load_compatible(job_dir, cfg_hash, fingerprint):
     if not has_checkpoint(job_dir):
         return None, None
     saved, note = load_for_resume(job_dir)
-    meta = saved[0]
-    old = meta.get("fingerprint")
-    # A setting added to the code since the checkpoint is no difference: the job's loader
-    # gives it the value the job had (e.g. core.synthesis.job.resolve_dual for saved jobs).
-    if meta["config_hash"] != cfg_hash and (old is None or _diff(old, fingerprint, added_ok=True)):
-        changed = _diff(old or {}, fingerprint)
-        raise ConfigError(
-            f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
-            f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
+    check_resumable(job_dir, saved[0], cfg_hash, fingerprint)
     return saved, note
 
 

@@ -21,7 +21,6 @@ import torch
 from torch import nn
 
 from ..config_util import ConfigError
-
 from .layers import small_residual_
 
 
@@ -52,7 +51,6 @@ class CVAEConfig:
     simulated pasts (after the still-feature fix, core.kinematic.dataset.STILL_STD) its
     forecasts keep the walker's direction as well as a model without it (median 10 against 12
     degrees off), so the gain, if any, is small."""
-
 
     def __post_init__(self):
         if not self.past_noise >= 0:

@@ -30,7 +30,7 @@ from ..config_util import ConfigError, config_hash, to_dict
 from ..jobs import status as st
 from ..jobs.files import CHECKPOINT, CHECKPOINT_META, atomic_write, write_json
 from ..jobs.progress import append_progress, clear_progress, truncate_progress
-from ..jobs.run import _diff
+from ..jobs.run import check_resumable
 from ..jobs.signals import StopFlag
 from .dataset import Normalizer, Windows, load_clips, split_clips
 from .models import FORMAT, MODEL_FILE, MODEL_META, make_model
@@ -63,12 +63,7 @@ def _resumable(job_dir, cfg_hash, fingerprint):
     if not path.exists():
         return None
     saved = _load(path)
-    old = saved["meta"].get("fingerprint")
-    # A setting added to the code since the checkpoint (e.g. cvae.past_noise) is no difference.
-    if saved["meta"]["config_hash"] != cfg_hash and (old is None or _diff(old, fingerprint, added_ok=True)):
-        changed = _diff(old or {}, fingerprint)
-        raise ConfigError(f"{job_dir}: cannot resume, the settings differ from the checkpoint's: "
-                          f"{', '.join(changed) or 'unknown'}; use the original settings or a new job directory")
+    check_resumable(job_dir, saved["meta"], cfg_hash, fingerprint)  # e.g. a cvae.past_noise added since: no difference
     return saved
 
 
