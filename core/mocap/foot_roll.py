@@ -1,0 +1,105 @@
+"""Feet turned over in the data: the roll of a foot about its own length, put back.
+
+A foot's joint positions (ankle, toes) say nothing about how far it is rolled about the line
+between them, and mocap solvers lose that roll: in CMU 05_06 (the paper's ballet clip) both
+feet are turned 160-180 degrees from their rest pose relative to the shin in 70-80 % of the
+frames, the sole facing up, while ankle and toes are where they should be. A humanoid built
+on that stands on the top of its foot boxes: its reference sank up to 12 cm into the floor,
+the foot's hinges ran past +-200 degrees, and no policy played 05_06 to its end. 90_08,
+90_11 and the backflip clip do the same; clean takes stay under 100 degrees (walks 20-45,
+ballet 05_13 89, Bandai's runs 99), which no anatomical ankle exceeds.
+
+Where a foot is turned more than ROLL_FROM_DEG from its rest pose, it is rolled about its
+length by the angle that brings it closest to the rest pose (fully from ROLL_FULL_DEG,
+ramped in between so the repair starts smoothly); elsewhere, and in every clean clip,
+nothing changes. The repaired rotations are what the humanoid is built from and what its
+reference tracks (core.reference.clip_qpos, core.humanoid.builder.flat_foot_rotations);
+the ankle and the toe joint stay where the file has them.
+"""
+import numpy as np
+
+ROLL_FROM_DEG = 110.0
+"""A foot turned less than this from its rest pose (relative to its parent) is left as it is."""
+ROLL_FULL_DEG = 140.0
+"""From this turn on, a foot gets the whole roll that brings it closest to its rest pose."""
+
+
+def _axis_rotation(axis, angle):
+    """(F, 3, 3) rotations by `angle` (F,) radians about the unit `axis` (3,) (Rodrigues)."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+def _rotation_angle(r):
+    """(F,) angle of each rotation (F, 3, 3), radians."""
+    return np.arccos(np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+
+
+def _subtree(skel, i):
+    """Joint i and its descendants (a Skeleton lists parents before children)."""
+    inside = {i}
+    for k in range(i + 1, len(skel.joints)):
+        if skel.joints[k].parent in inside:
+            inside.add(k)
+    return sorted(inside)
+
+
+def foot_axis(skel, foot, rest=None):
+    """(3,) unit direction of the foot's bone in the rest pose: from the foot joint to its
+    farthest child joint (the toes, whose position the markers fix), else to its farthest end
+    site; None for a foot with nothing below it."""
+    rest = skel.rest_positions() if rest is None else rest
+    kids = [rest[k] - rest[foot] for k in skel.children(foot)]
+    pts = kids or list(skel.joints[foot].end_sites)
+    far = max(pts, key=np.linalg.norm) if pts else np.zeros(3)
+    n = np.linalg.norm(far)
+    return far / n if n > 1e-6 else None
+
+
+def rollable_feet(plan):
+    """Joint indices of a humanoid plan's feet that can turn freely (three hinges, as the
+    paper's humanoid's): a foot with the file's two DoFs (CMU's rx, rz) could not hold the
+    rolled-back rotation, so it keeps the file's."""
+    return [b.joint for b in plan if b.role == "foot" and len(b.hinge_names) >= 3]
+
+
+def foot_rolls(clip, feet):
+    """{foot joint: (F, 3, 3) rotation to apply after its local rotation} for each foot of
+    `feet` (joint indices) that is turned over somewhere in `clip`; {} for a clean clip.
+
+    Per frame the roll angle phi about the foot's axis a maximises trace(L R(a, phi)), i.e.
+    minimises the turn of the rolled local rotation L R(a, phi) from the rest pose:
+    phi = atan2(trace(L [a]x), trace(L) - a.L.a). It is applied in full where the foot is
+    turned ROLL_FULL_DEG or more and scaled down to nothing at ROLL_FROM_DEG (there phi is far
+    from +-pi, so the scaling has no sign ambiguity)."""
+    skel = clip.skeleton
+    local = clip.local_rotations()
+    rest = skel.rest_positions()
+    out = {}
+    for foot in feet:
+        turn = np.degrees(_rotation_angle(local[:, foot]))
+        axis = foot_axis(skel, foot, rest)
+        if axis is None or turn.max() <= ROLL_FROM_DEG:
+            continue
+        lr = local[:, foot]
+        cross = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        a = np.trace(lr, axis1=1, axis2=2) - np.einsum("i,fij,j->f", axis, lr, axis)
+        b = np.einsum("fij,ji->f", lr, cross)
+        weight = np.clip((turn - ROLL_FROM_DEG) / (ROLL_FULL_DEG - ROLL_FROM_DEG), 0.0, 1.0)
+        out[foot] = _axis_rotation(axis, weight * np.arctan2(b, a))
+    return out
+
+
+def rolled_transforms(clip, feet):
+    """clip.global_transforms() with each turned-over foot of `feet` rolled back
+    (foot_rolls): the foot and everything below it turn about the foot's bone, so the toe
+    joint stays where it is (the toes' own bend turns with the foot). Returns (rot (F, J, 3, 3), pos (F, J, 3), {foot: roll})."""
+    rot, pos = clip.global_transforms()
+    rolls = foot_rolls(clip, feet)
+    for foot, roll in rolls.items():
+        world = rot[:, foot] @ roll @ np.swapaxes(rot[:, foot], 1, 2)  # the roll, in world axes
+        for j in _subtree(clip.skeleton, foot):
+            rot[:, j] = world @ rot[:, j]
+            pos[:, j] = pos[:, foot] + np.einsum("fab,fb->fa", world, pos[:, j] - pos[:, foot])
+    return rot, pos, rolls
