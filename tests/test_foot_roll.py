@@ -41,9 +41,10 @@ def test_05_06_feet_are_turned_back_within_an_ankles_range_with_ankle_and_toes_i
         # a smooth repair: no frame-to-frame jump of the rolled foot beyond what the file has
         step = lambda r: _turn_deg(r[:-1], r[1:]).max()  # noqa: E731
         assert step(rot[:, foot]) <= step(rot0[:, foot]) + 1.0
-    # the rest of the body is the file's
-    others = [j for j in range(len(skel.joints)) if j not in feet and skel.joints[j].parent not in feet]
+    # the rest of the body is the file's, the toes' world rotations and every position too
+    others = [j for j in range(len(skel.joints)) if j not in feet]
     np.testing.assert_array_equal(rot[:, others], rot0[:, others])
+    np.testing.assert_array_equal(pos, pos0)
 
 
 def test_a_clean_walk_is_left_bit_for_bit(tmp_path):

@@ -4,8 +4,9 @@ A foot's joint positions (ankle, toes) say nothing about how far it is rolled ab
 between them, and mocap solvers lose that roll: in CMU 05_06 (the paper's ballet clip) both
 feet are turned 160-180 degrees from their rest pose relative to the shin in 70-80 % of the
 frames, the sole facing up, while ankle and toes are where they should be. A humanoid built
-on that stands on the top of its foot boxes: its reference sank up to 12 cm into the floor,
-the foot's hinges ran past +-200 degrees, and no policy played 05_06 to its end. 90_08,
+on that gets its foot boxes from a sole-up frame: its reference had a foot more than 2 cm
+under the floor in 53 % of the frames (22 % once repaired), the paper humanoid's foot hinges
+ran to -394..+264 degrees (-111..+87 repaired), and no policy played 05_06 to its end. 90_08,
 90_11 and the backflip clip do the same; clean takes stay under 100 degrees (walks 20-45,
 ballet 05_13 89, Bandai's runs 99), which no anatomical ankle exceeds.
 
@@ -14,7 +15,7 @@ length by the angle that brings it closest to the rest pose (fully from ROLL_FUL
 ramped in between so the repair starts smoothly); elsewhere, and in every clean clip,
 nothing changes. The repaired rotations are what the humanoid is built from and what its
 reference tracks (core.reference.clip_qpos, core.humanoid.builder.flat_foot_rotations);
-the ankle and the toe joint stay where the file has them.
+the ankle, the toes and everything below them stay where the file has them.
 """
 import numpy as np
 
@@ -34,15 +35,6 @@ def _axis_rotation(axis, angle):
 def _rotation_angle(r):
     """(F,) angle of each rotation (F, 3, 3), radians."""
     return np.arccos(np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
-
-
-def _subtree(skel, i):
-    """Joint i and its descendants (a Skeleton lists parents before children)."""
-    inside = {i}
-    for k in range(i + 1, len(skel.joints)):
-        if skel.joints[k].parent in inside:
-            inside.add(k)
-    return sorted(inside)
 
 
 def foot_axis(skel, foot, rest=None):
@@ -93,13 +85,12 @@ def foot_rolls(clip, feet):
 
 def rolled_transforms(clip, feet):
     """clip.global_transforms() with each turned-over foot of `feet` rolled back
-    (foot_rolls): the foot and everything below it turn about the foot's bone, so the toe
-    joint stays where it is (the toes' own bend turns with the foot). Returns (rot (F, J, 3, 3), pos (F, J, 3), {foot: roll})."""
+    (foot_rolls). Only the foot's own rotation changes: the roll is about its bone, so the
+    toe joint stays where it is, and the joints below keep the world rotations the file gives
+    them (the toes' direction is seen by the markers; their bend relative to the foot is
+    what was turned over with it). Returns (rot (F, J, 3, 3), pos (F, J, 3), {foot: roll})."""
     rot, pos = clip.global_transforms()
     rolls = foot_rolls(clip, feet)
     for foot, roll in rolls.items():
-        world = rot[:, foot] @ roll @ np.swapaxes(rot[:, foot], 1, 2)  # the roll, in world axes
-        for j in _subtree(clip.skeleton, foot):
-            rot[:, j] = world @ rot[:, j]
-            pos[:, j] = pos[:, foot] + np.einsum("fab,fb->fa", world, pos[:, j] - pos[:, foot])
+        rot[:, foot] = rot[:, foot] @ roll
     return rot, pos, rolls
