@@ -39,6 +39,16 @@ instead of the paper's 0.1. With the tracking bound, against both old settings (
 seed 0): 05_06 tracks 72 frames against 51; 02_01 plays whole at 180 k samples against 300 k;
 35_17 tracks 36 frames against 20. It costs residual force: 28 % of body weight against 13 %
 on 05_06, 47 % against 23 % on 35_17."""
+IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0}
+"""Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
+a third fewer physics steps per sample, so ~1.27x the samples in a minute (bench_quality, one
+core per job, side by side, seed 0). At equal minutes it tracked as well or better: 5 min on
+05_06, 112 frames at 127 / 73 mm world / root-relative (0.74 M samples) against 113 frames at
+153 / 87 mm (0.58 M); 02_01 played whole at 42 / 12 mm, 21 % of body weight in residual force
+(0.66 M) against 51 / 12 mm, 23 % (0.57 M); ground penetration 24 and 21 mm against 20 and 18.
+240 Hz (8 steps) against 300 side by side: about as good (05_06 113 against 111 frames, 132
+against 145 mm; 02_01 40 against 42 mm) but sinks deeper (30 and 25 mm against 22 and 21), so
+300 it is. Saved jobs keep what they trained with (their config spells it out)."""
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
 
@@ -133,7 +143,8 @@ def resolve(raw, base_dir=None):
     env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **env}, "env")
     return Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
                units=raw.get("units", "auto"), fps=raw.get("fps"),
-               humanoid=from_dict(HumanoidConfig, raw.get("humanoid") or {}, "humanoid"),
+               humanoid=from_dict(HumanoidConfig, {**IMITATION_HUMANOID_DEFAULTS, **(raw.get("humanoid") or {})},
+                                  "humanoid"),
                env=env,
                reward_preset=raw.get("reward_preset", "ballet"),
                reward=reward_config(raw.get("reward_preset", "ballet"), **reward),

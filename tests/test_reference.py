@@ -79,8 +79,9 @@ def test_the_standing_feet_are_on_the_floor(amc, asf):
     on_floor = np.mean(np.abs(low) < 0.02)
     if amc == "02_01":
         assert on_floor > 0.5
-    else:  # measured: median -27 mm (-68 mm from frame 0 alone); relevés sink deeper with rigid feet
-        assert -0.04 < np.median(low) < 0.0
+    else:  # measured: median -11 mm, 21 % of frames deeper than 2 cm (-68 mm median from frame
+        # 0 alone; -27 mm and 53 % before its sole-up feet were rolled back: core.mocap.foot_roll)
+        assert -0.02 < np.median(low) < 0.0 and np.mean(low < -0.02) < 0.3
     assert ref.lowest_root_z == pytest.approx(ref.qpos[:, 2].min())
     if amc == "05_06":
         assert ref.fps == 30 and ref.frames == 222  # 885 frames at 120 Hz -> every 4th

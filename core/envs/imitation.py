@@ -9,7 +9,8 @@ heading frame (3, m) and its heading relative to the humanoid's (sin, cos: 2). W
 target the state says nothing about where the reference is, so drift cannot be corrected.
 Action: H PD-target values (target = base + action_scale * a) then the residual-force
 values of the mode (0, 6 or 6 M). PD runs inside MuJoCo (position actuators,
-implicitfast); one mj_step(model, data, nstep=15) per action at 30 Hz.
+implicitfast); one mj_step(model, data, nstep=substeps) per action at 30 Hz (10 at the
+imitation jobs' 300 Hz, 15 at the paper's 450: core.training.IMITATION_HUMANOID_DEFAULTS).
 """
 from concurrent.futures import ThreadPoolExecutor
 
