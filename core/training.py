@@ -39,7 +39,7 @@ instead of the paper's 0.1. With the tracking bound, against both old settings (
 seed 0): 05_06 tracks 72 frames against 51; 02_01 plays whole at 180 k samples against 300 k;
 35_17 tracks 36 frames against 20. It costs residual force: 28 % of body weight against 13 %
 on 05_06, 47 % against 23 % on 35_17."""
-IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0}
+IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.01}
 """Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
 a third fewer physics steps per sample, so ~1.27x the samples in a minute (bench_quality, one
 core per job, side by side, seed 0). At equal minutes it tracked as well or better: 5 min on
@@ -48,7 +48,10 @@ core per job, side by side, seed 0). At equal minutes it tracked as well or bett
 (0.66 M) against 51 / 12 mm, 23 % (0.57 M); ground penetration 24 and 21 mm against 20 and 18.
 240 Hz (8 steps) against 300 side by side: about as good (05_06 113 against 111 frames, 132
 against 145 mm; 02_01 40 against 42 mm) but sinks deeper (30 and 25 mm against 22 and 21), so
-300 it is. Saved jobs keep what they trained with (their config spells it out)."""
+300 it is. A stiffer floor contact (time constant 0.01 s, MuJoCo's default 0.02), side by side
+at 300 Hz for 4 min: feet sink 18 and 16 mm against 22 and 21 (05_06, 02_01), tracking as well
+(111 frames both; 02_01 43 / 13 mm against 49 / 13). Saved jobs keep what they trained with
+(their config spells out the timestep; a contact setting missing from it means the old one)."""
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
 
@@ -113,8 +116,10 @@ def resume_identity(job):
     return d
 
 
-def resolve(raw, base_dir=None):
-    """Job from a config dict; relative clip/asf paths are taken from `base_dir`. Raises ConfigError."""
+def resolve(raw, base_dir=None, saved=False):
+    """Job from a config dict; relative clip/asf paths are taken from `base_dir`. Raises ConfigError.
+    saved: it is a job folder's config.json, whose missing humanoid settings mean what they
+    meant when it was written (the HumanoidConfig defaults), not IMITATION_HUMANOID_DEFAULTS."""
     if not isinstance(raw, dict):
         raise ConfigError("the job config must be a JSON object")
     unknown = sorted(set(raw) - TOP_KEYS)
@@ -143,8 +148,8 @@ def resolve(raw, base_dir=None):
     env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **env}, "env")
     return Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
                units=raw.get("units", "auto"), fps=raw.get("fps"),
-               humanoid=from_dict(HumanoidConfig, {**IMITATION_HUMANOID_DEFAULTS, **(raw.get("humanoid") or {})},
-                                  "humanoid"),
+               humanoid=from_dict(HumanoidConfig, {**({} if saved else IMITATION_HUMANOID_DEFAULTS),
+                                                   **(raw.get("humanoid") or {})}, "humanoid"),
                env=env,
                reward_preset=raw.get("reward_preset", "ballet"),
                reward=reward_config(raw.get("reward_preset", "ballet"), **reward),
@@ -155,8 +160,9 @@ def resolve(raw, base_dir=None):
                evaluation=from_dict(EvaluationConfig, raw.get("evaluation") or {}, "evaluation"))
 
 
-def read_config_file(path):
-    """Job from a JSON file (paths relative to the file)."""
+def read_config_file(path, saved=True):
+    """Job from a JSON file (paths relative to the file); saved: it is a job folder's
+    config.json (see resolve)."""
     try:
         with open(path) as f:
             raw = json.load(f)
@@ -164,7 +170,7 @@ def read_config_file(path):
         raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
     except json.JSONDecodeError as e:
         raise ConfigError(f"{path}, line {e.lineno}: not valid JSON ({e.msg})") from None
-    return resolve(raw, os.path.dirname(os.path.abspath(path)))
+    return resolve(raw, os.path.dirname(os.path.abspath(path)), saved=saved)
 
 
 def build_problem(job):

@@ -35,11 +35,12 @@ def add_parser(subparsers):
 
 
 def raw_config(args):
-    """The config dict from CONFIG, the job's saved config on --resume, and the flags on top."""
+    """(config dict, saved): from CONFIG, or the job's saved config on --resume (saved True),
+    and the flags on top."""
     from ..cli import CommandError
 
     saved = os.path.join(args.job_dir, "config.json")
-    base = None
+    base, from_saved = None, False
     if args.config:
         with open(args.config) as f:
             try:
@@ -50,7 +51,7 @@ def raw_config(args):
     elif args.resume and os.path.exists(saved) and not args.clip:
         from ..jobs.files import read_json
 
-        raw = read_json(saved)  # a damaged one: JobFileError naming it and the line
+        raw, from_saved = read_json(saved), True  # a damaged one: JobFileError naming it and the line
     elif args.clip:
         raw = {"clip": args.clip}
     else:
@@ -85,14 +86,15 @@ def raw_config(args):
     if args.seed is not None:
         raw["seed"] = args.seed
         raw["ppo"] = {**(raw.get("ppo") or {}), "seed": args.seed}
-    return raw
+    return raw, from_saved
 
 
 def run(args):
     from ..jobs.lock import JobLock
     from ..training import build_problem_with_repairs, resolve
 
-    job = resolve(raw_config(args))
+    raw, saved = raw_config(args)
+    job = resolve(raw, saved=saved)
     if args.print_config:
         print(json.dumps(job.to_dict(), indent=2))
         return 0

@@ -12,10 +12,11 @@ BODY_CONTYPE, FLOOR_CONTYPE = 2, 1
 ROOT_JOINT = "root"
 
 
-def _floor(spec, friction):
+def _floor(spec, friction, timeconst):
     floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
     floor.contype, floor.conaffinity = FLOOR_CONTYPE, BODY_CONTYPE
     floor.friction = [friction, 0.005, 0.0001]
+    floor.solref = [timeconst, 1.0]
     floor.rgba = [0.8, 0.8, 0.8, 1]
     spec.worldbody.add_light(pos=[0, 0, 4], dir=[0, 0, -1])
 
@@ -80,7 +81,7 @@ def build_spec(clip, config=None):
     spec.option.timestep = config.timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.compiler.degree = False
-    _floor(spec, config.floor_friction)
+    _floor(spec, config.floor_friction, config.floor_timeconst_s)
 
     bodies, all_geoms = [], []
     for plan in plans:

@@ -26,3 +26,6 @@ class HumanoidConfig:
     """Simulation step (the paper: 450 Hz)."""
     floor_friction: float = 1.0
     """Sliding friction of the floor."""
+    floor_timeconst_s: float = 0.02
+    """Time constant of the floor contact (MuJoCo solref[0]; 0.02 is MuJoCo's default): how
+    soft it is, so how deep a foot sinks under load. At least two simulation steps."""
