@@ -121,6 +121,7 @@ def test_feedback_base_holds_the_body_on_the_clip_and_fades(problem):
         """Mean body error to the reference (m) after `steps` from frame 0 with a sideways
         residual push of `push` body weights (the policy's own residual action)."""
         env = make(problem, residual_mode="implicit", **kw)
+        env.auto_reset = False  # a pushed body that falls stays fallen: its error is what counts
         env.reset(seed=0)
         for i in range(2):
             env.reset_at(i, 0, noise=False)
@@ -133,7 +134,7 @@ def test_feedback_base_holds_the_body_on_the_clip_and_fades(problem):
 
     free, _, _ = run(20, push=0.3)
     held, _, env = run(20, push=0.3, feedback_base_hz=1.0, feedback_fade_steps=10_000)
-    assert held < 0.5 * free and free > 0.3  # measured: 0.11 m against 0.60 m
+    assert held < 0.5 * free and free > 0.3, (held, free)
     assert env.feedback_weight() == pytest.approx(1 - 20 / 10_000)
     env.load_state_dict({"steps_taken": 10_000})
     assert env.feedback_weight() == 0.0 and env.state_dict()["steps_taken"] == 10_000
