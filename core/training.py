@@ -160,9 +160,8 @@ def resolve(raw, base_dir=None, saved=False):
                evaluation=from_dict(EvaluationConfig, raw.get("evaluation") or {}, "evaluation"))
 
 
-def read_config_file(path, saved=True):
-    """Job from a JSON file (paths relative to the file); saved: it is a job folder's
-    config.json (see resolve)."""
+def read_config_file(path):
+    """Job from a job folder's saved config.json (paths relative to the file; resolve's saved)."""
     try:
         with open(path) as f:
             raw = json.load(f)
@@ -170,7 +169,7 @@ def read_config_file(path, saved=True):
         raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
     except json.JSONDecodeError as e:
         raise ConfigError(f"{path}, line {e.lineno}: not valid JSON ({e.msg})") from None
-    return resolve(raw, os.path.dirname(os.path.abspath(path)), saved=saved)
+    return resolve(raw, os.path.dirname(os.path.abspath(path)), saved=True)
 
 
 def build_problem(job):

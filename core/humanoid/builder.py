@@ -2,10 +2,10 @@
 import mujoco
 import numpy as np
 
+from ..mocap.foot_roll import rollable_feet
 from .config import HumanoidConfig
 from .gains import gains
 from .geometry import capsules, foot_box
-from ..mocap.foot_roll import rollable_feet
 from .plan import make_plan
 
 BODY_CONTYPE, FLOOR_CONTYPE = 2, 1

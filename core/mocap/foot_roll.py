@@ -19,17 +19,12 @@ the ankle, the toes and everything below them stay where the file has them.
 """
 import numpy as np
 
+from ..rotations import axis_angle_matrix, chain_matrix
+
 ROLL_FROM_DEG = 110.0
 """A foot turned less than this from its rest pose (relative to its parent) is left as it is."""
 ROLL_FULL_DEG = 140.0
 """From this turn on, a foot gets the whole roll that brings it closest to its rest pose."""
-
-
-def _axis_rotation(axis, angle):
-    """(F, 3, 3) rotations by `angle` (F,) radians about the unit `axis` (3,) (Rodrigues)."""
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * k + (1 - c) * (k @ k)
 
 
 def _rotation_angle(r):
@@ -62,24 +57,25 @@ def foot_rolls(clip, feet):
 
     Per frame the roll angle phi about the foot's axis a maximises trace(L R(a, phi)), i.e.
     minimises the turn of the rolled local rotation L R(a, phi) from the rest pose:
-    phi = atan2(trace(L [a]x), trace(L) - a.L.a). It is applied in full where the foot is
-    turned ROLL_FULL_DEG or more and scaled down to nothing at ROLL_FROM_DEG (there phi is far
-    from +-pi, so the scaling has no sign ambiguity)."""
+    phi = atan2(trace(L [a]x), trace(L) - a.L.a), with trace(L [a]x) = a . (L12 - L21,
+    L20 - L02, L01 - L10). It is applied in full where the foot is turned ROLL_FULL_DEG or
+    more and scaled down to nothing at ROLL_FROM_DEG. Within that ramp, a phi near +-pi could
+    take either sign from one frame to the next (the same rotation at full weight, not at a
+    part of it); the frames where the file itself flails (05_06's 30-45) show such jumps."""
     skel = clip.skeleton
-    local = clip.local_rotations()
     rest = skel.rest_positions()
     out = {}
     for foot in feet:
-        turn = np.degrees(_rotation_angle(local[:, foot]))
         axis = foot_axis(skel, foot, rest)
+        local = chain_matrix(skel.joints[foot].dof_axes.reshape(-1, 3), clip.motion.angles[:, skel.dof_slices[foot]])
+        turn = np.degrees(_rotation_angle(local))
         if axis is None or turn.max() <= ROLL_FROM_DEG:
             continue
-        lr = local[:, foot]
-        cross = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-        a = np.trace(lr, axis1=1, axis2=2) - np.einsum("i,fij,j->f", axis, lr, axis)
-        b = np.einsum("fij,ji->f", lr, cross)
+        a = np.trace(local, axis1=1, axis2=2) - np.einsum("i,fij,j->f", axis, local, axis)
+        skew = np.stack([local[:, 1, 2] - local[:, 2, 1], local[:, 2, 0] - local[:, 0, 2],
+                         local[:, 0, 1] - local[:, 1, 0]], axis=1)
         weight = np.clip((turn - ROLL_FROM_DEG) / (ROLL_FULL_DEG - ROLL_FROM_DEG), 0.0, 1.0)
-        out[foot] = _axis_rotation(axis, weight * np.arctan2(b, a))
+        out[foot] = axis_angle_matrix(axis, weight * np.arctan2(skew @ axis, a))
     return out
 
 
