@@ -141,7 +141,7 @@ def parser():
     s.add_argument("--resume", action="store_true", help="continue the job in --job-dir")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--python", default="", help="interpreter with mujoco and torch (default: auto-detected)")
-    s.add_argument("--threads", type=int, default=1)
+    _threads_flag(s)
     _ray_training_flags(s)
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
@@ -168,7 +168,7 @@ def parser():
     s.add_argument("--resume", action="store_true", help="continue the job in --job-dir")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--python", default="")
-    s.add_argument("--threads", type=int, default=1)
+    _threads_flag(s)
     _ray_training_flags(s)
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
@@ -259,6 +259,8 @@ def _bounded(kind, rng):
         return value
     parse.__name__ = kind.__name__
     return parse
+
+
 def _bundled_flag(s):
     s.add_argument("--bundled", nargs="?", const="cmu_locomotion", default="", metavar="NAME",
                    help="use a synthesizer that ships with the add-on (models/NAME, default cmu_locomotion) "
@@ -573,6 +575,11 @@ def _synth_command(session, args):
         print(f"[rfc] wrote {path}", flush=True)
 
 
+def _threads_flag(s):
+    s.add_argument("--threads", type=int, default=None,
+                   help="CPU cores the job trains on (default: this machine's, up to 8)")
+
+
 def _ray_training_flags(s):
     s.add_argument("--ray-address", default="", help="Ray cluster for the job's environments (README, Ray)")
     s.add_argument("--ray-workers", type=int, default=0, help="Ray actors the environments are split over")
@@ -583,7 +590,7 @@ def _training_settings(prefs, args):
     preferences new jobs are made with (Ray when both --ray-address and --ray-workers are given)."""
     if bool(args.ray_address) != (args.ray_workers > 0):
         raise BatchError("give both --ray-address and --ray-workers N (or neither)")
-    prefs.FALLBACK.threads = max(1, args.threads)
+    prefs.FALLBACK.threads = args.threads or prefs.DEFAULT_THREADS
     prefs.FALLBACK.ray_address, prefs.FALLBACK.ray_workers = args.ray_address, max(0, args.ray_workers)
     return _python(args)
 

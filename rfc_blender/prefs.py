@@ -18,10 +18,30 @@ ADDON_ID = __package__.rsplit(".", 1)[0] if "." in __package__ else __package__
 """The add-on's module name: `bl_ext.<repo>.rfc_blender` installed, `rfc_blender` in the source tree."""
 
 
+MAX_DEFAULT_THREADS = 8
+"""Past this many workers the learner's serial update and the weight hand-offs dominate a
+fast-preset iteration (32 envs split in shards of 4), so more cores buy little."""
+
+
+def default_threads():
+    """CPU threads a new training job uses unless the user says otherwise: every core this
+    process may run on, up to MAX_DEFAULT_THREADS. One thread (the default until session 9)
+    left a second core idle: on the 2-core machine a 75-second job of 05_06 trained 181-193 k
+    samples on 1 thread and 246-291 k on 2 (two interleaved rounds, 1.3-1.6x)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # macOS and Windows have no affinity mask
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, MAX_DEFAULT_THREADS))
+
+
+DEFAULT_THREADS = default_threads()
+
+
 class _Fallback:
     python_path = ""
     jobs_dir = ""
-    threads = 1
+    threads = DEFAULT_THREADS
     wheel_dir = ""
     ray_address = ""
     ray_workers = 0
@@ -240,9 +260,9 @@ class RFCPreferences(bpy.types.AddonPreferences):
                                             "project's .venv")
     jobs_dir: StringProperty(name="Jobs Folder", subtype="DIR_PATH", default="",
                              description="Where training jobs are written; empty: the extension's user folder")
-    threads: IntProperty(name="CPU Threads", default=1, min=1, max=256,
-                         description="CPU cores a training job uses: with 2 or more, its environments are split "
-                                     "over that many worker processes")
+    threads: IntProperty(name="CPU Threads", default=DEFAULT_THREADS, min=1, max=256,
+                         description="CPU cores a training job uses (default: this machine's, up to 8): with 2 "
+                                     "or more, its environments are split over that many worker processes")
     wheel_dir: StringProperty(name="Local Wheel Folder", subtype="DIR_PATH", default="",
                               description="Install from this folder of wheels only (pip --no-index), no download")
     ray_address: StringProperty(name="Ray Cluster", default="",

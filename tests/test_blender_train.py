@@ -1,6 +1,8 @@
 """Train RFC from Blender (bpy, own process): the operator returns at once, the poller follows
 progress, Cancel checkpoints, Resume finishes with continuous iteration numbers, jobs are found
 again from disk, and broken workers give a clear message."""
+import os
+
 from blender.runner import run_script
 
 
@@ -8,6 +10,10 @@ def test_train_cancel_resume_done(tmp_path):
     out = run_script("check_train.py", tmp_path, user_dir=tmp_path, timeout=240)
     assert out["train_returned_s"] < 5, "Train RFC must not wait for the worker"
     assert {"job.json", "motion.npz", "blender.json", "worker.pid"} <= set(out["files"])
+    # New jobs use every core (up to 8) unless told otherwise; a job's own env.num_threads wins.
+    assert out["default_threads"] == max(1, min(len(os.sched_getaffinity(0)), 8))
+    command = out["worker_command"]
+    assert command[command.index("--threads") + 1] == "1", command
     assert 0 < out["fraction_running"] < 1 and out["eta"] is not None and "ETA" in out["summary"]
     assert out["rescanned_running"] == ["running"], "a running job is found again from disk"
     assert out["after_cancel"] == "cancelled" and out["can_resume"] and out["curve_png"]

@@ -14,7 +14,11 @@
 # snapshot, and the control policy resumes from the snapshot's checkpoint; with no snapshot
 # at all both stages start from scratch. Budgets are totals over every resume:
 # KINEMATIC_MINUTES (CVAE, default 10) and CONTROL_MINUTES (default 600).
-# Training runs at nice 10 with one sampling worker, so other work keeps a core.
+# Training runs with one sampling worker in a session of its own at autogroup nice 19 (and
+# nice 10), so it takes only the CPU nothing else wants. Linux shares the CPU between sessions
+# (autogroups) before it looks at a process's nice: at plain nice 10, or even SCHED_IDLE, in the
+# shell's session it still took one of the 2 cores from a Blender-launched job (which has its
+# own session), measured: its 2 workers ran at 49 % each, the background training at 84 %.
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -77,11 +81,14 @@ snapshot() {
 }
 
 case "${1:-}" in
-  run) train ;;
+  run)
+    # lowest CPU share for this session (see above); a kernel without autogroups has no file
+    { echo 19 >/proc/self/autogroup; } 2>/dev/null || true
+    train ;;
   restore) restore ;;
   start)
     restore  # in the foreground, so that missing clips are an error here, not in the log
-    nohup "$0" run >>"$LIVE/train.log" 2>&1 &
+    setsid nohup "$0" run >>"$LIVE/train.log" 2>&1 </dev/null &
     echo $! >"$LIVE/train.pid"
     echo "training in the background: pid $(cat "$LIVE/train.pid"), log $LIVE/train.log" ;;
   snapshot) snapshot ;;
@@ -89,5 +96,5 @@ case "${1:-}" in
     for stage in kinematic control; do
       echo "== $stage"; tail -n 1 "$LIVE/$stage/progress.jsonl" 2>/dev/null | cut -c1-300 || true
     done ;;
-  *) sed -n 2,18p "$0"; exit 2 ;;
+  *) sed -n 2,21p "$0"; exit 2 ;;
 esac

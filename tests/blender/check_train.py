@@ -55,12 +55,14 @@ def main(workdir):
     assert bpy.ops.rfc.import_bvh(filepath=bvh, mannequin=False) == {"FINISHED"}
     obj = bpy.context.object
     bpy.context.scene.rfc.armature = obj
-    out = {}
+    out = {"default_threads": prefs.get(bpy.context).threads}
     t0 = time.monotonic()
     assert bpy.ops.rfc.train(iterations=30, overrides=json.dumps(TINY)) == {"FINISHED"}
     out["train_returned_s"] = time.monotonic() - t0
     info = training.JOBS[bpy.context.scene.rfc.active_job]
     out["files"] = sorted(os.listdir(info.job_dir))
+    with open(os.path.join(info.job_dir, jobs.LOG)) as f:
+        out["worker_command"] = f.readline().split()
     poll_until(training, info, lambda i: i.state == jobs.RUNNING and len(i.records) >= 2)
     out["fraction_running"] = info.fraction
     out["eta"] = info.eta_s
