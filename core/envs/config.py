@@ -61,6 +61,9 @@ REWARD_PRESETS = {
     # 05_06 71 f, 145 mm, 17 % against 51 f, 127 mm, 26 %; 35_17 38 f, 123 mm, 36 % against
     # 36 f, 136 mm, 42 %; 02_01 plays whole at 100 k samples, 91 mm, 15 % against 120 k,
     # 73 mm, 18 %. Weight 0.3 cut residual force further (05_06 10 %) but tracked less (49 f).
+    # At 1.2 M samples (session 9, side by side), 0.3 against 0.15: 05_06 114 f, 132 mm, 16 %
+    # against 120 f, 112 mm, 32 %; 35_17 whole in both, 80 mm, 33 % against 81 mm, 46 %. Half
+    # the residual force for a little tracking: 0.15 stays (a clip that plays whole comes first).
     "ballet": dict(w_root_xy=0.1, w_residual=0.15, k_residual=0.1),
     "ballet-paper": {},
     # Dual-policy control (ours, measured on Bandai locomotion): the paper's weights plus the
