@@ -81,7 +81,7 @@ TINY = {"env": {"num_envs": 2, "num_threads": 1},
 """--tiny (hidden, for tests): a few hundred samples per iteration with tiny networks."""
 TINY_SYNTH = {"kinematic": {"cvae": {"enc_hidden": 32, "dec_hidden": 48, "mlp_hidden": 32, "z_dim": 8, "batch_size": 16},
                             "steps_per_iteration": 4, "data": {"stride": 3}},
-              "control": {"env": {"num_envs": 2, "num_threads": 1}, "ppo": TINY["ppo"]}}
+              "control": {"env": {"num_envs": 2, "num_threads": 1}, "ppo": TINY["ppo"], "evaluation": {"seconds": 2}}}
 """train-synth --tiny (hidden, for tests): tiny CVAE and control networks and batches."""
 
 

@@ -8,6 +8,8 @@ from conftest import ROOT, mocap
 BANDAI = "bandai/dataset-2_normal/"
 CLIP_NAMES = ["dataset-2_walk_normal_001.bvh", "dataset-2_walk_normal_002.bvh",
               "dataset-2_walk-turn-right_normal_004.bvh", "dataset-2_walk-turn-right_normal_003.bvh"]
+TINY_EVAL_SECONDS = 3.0
+"""Synthesis a tiny dual job plays at each of its evaluations (core.synthesis.gait_eval)."""
 TINY_NETS = {"cvae": {"enc_hidden": 32, "dec_hidden": 48, "mlp_hidden": 32, "z_dim": 8, "batch_size": 16},
              "erd": {"hidden": 32, "batch_size": 16},
              "aclstm": {"hidden": 32, "layers": 2, "batch_size": 16}}
@@ -39,6 +41,8 @@ def train_tiny_dual(root):
                 "--job-dir", kin)
     assert proc.returncode == 0, proc.stderr
     dual = root / "control"
-    proc = core("train-dual", "--kinematic", kin, "--job-dir", dual, "--iterations", 2, "--envs", 4, "--threads", 1)
+    dual_cfg = root / "control.json"  # a short evaluation: the tiny job's falls, not a crowd's
+    dual_cfg.write_text(json.dumps({"kinematic": str(kin), "evaluation": {"seconds": TINY_EVAL_SECONDS}}))
+    proc = core("train-dual", dual_cfg, "--job-dir", dual, "--iterations", 2, "--envs", 4, "--threads", 1)
     assert proc.returncode == 0, proc.stderr
     return dual

@@ -168,7 +168,7 @@ def test_snapshot_of_a_training_job_moves_resumes_and_plays(tmp_path):
     assert proc.returncode == 0, proc.stderr
     dual_cfg = tmp_path / "control.json"
     dual_cfg.write_text(json.dumps({"kinematic": "../kinematic", "env": {"num_envs": 4, "num_threads": 1},
-                                    "sampler": {"backend": "local", "workers": 1}}))
+                                    "sampler": {"backend": "local", "workers": 1}, "evaluation": {"seconds": 2}}))
     proc = core("train-dual", dual_cfg, "--job-dir", live / "control", "--iterations", 2, "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert json.loads((live / "control" / "config.json").read_text())["kinematic"] == "../kinematic"
@@ -187,7 +187,8 @@ def test_snapshot_of_a_training_job_moves_resumes_and_plays(tmp_path):
         assert torch.equal(snap["policy"][key], value), key
     assert json.loads((moved / "control" / "status.json").read_text())["state"] != "running"
     assert sorted(p.name for p in (moved / "control").iterdir()) == [
-        "checkpoint.json", "checkpoint.pt", "config.json", "policy.json", "policy.pt", "progress.jsonl", "status.json"]
+        "best.json", "best.pt", "checkpoint.json", "checkpoint.pt", "config.json", "evals.jsonl", "policy.json",
+        "policy.pt", "progress.jsonl", "status.json"]  # best.pt: what synthesis plays (its fewest falls)
     proc = core("train-dual", "--resume", "--job-dir", moved / "control", "--iterations", 3, "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert json.loads((moved / "control" / "policy.json").read_text())["iteration"] == 3

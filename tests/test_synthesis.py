@@ -4,8 +4,9 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
-from kinematic_fixtures import core, train_tiny_dual
+from kinematic_fixtures import TINY_EVAL_SECONDS, core, train_tiny_dual
 
 
 @pytest.fixture(scope="module")
@@ -155,3 +156,30 @@ def test_synthesis_samples_the_policy_reproducibly_or_plays_its_mean(dual_job):
     mean = synthesize(synth, 2, seed=1, mean_action=True)
     assert not np.allclose(a["qpos"], mean["qpos"])
     np.testing.assert_array_equal(mean["qpos"], synthesize(synth, 2, seed=1, mean_action=True)["qpos"])
+
+
+def test_a_dual_job_keeps_its_best_policy_by_falls_and_synthesis_plays_it(dual_job, tmp_path):
+    """Evaluated after its first and last iteration (evals.jsonl: falls, gait figures); best.pt
+    is the one with the fewest falls (then the least residual force), and synthesis loads it."""
+    from core.jobs import load_policy, policy_file
+    from core.jobs.evals import read_evals
+    from core.synthesis.gait_eval import gait_quality_key
+    from core.synthesis.synthesize import load_synthesizer
+
+    records = read_evals(dual_job)
+    assert [r["iteration"] for r in records] == [1, 2]
+    for r in records:
+        assert r["seconds"] == pytest.approx(TINY_EVAL_SECONDS, abs=0.05) and r["falls"] >= 0
+        assert {"speed_m_s", "stance_left_pct", "residual_force_mean_n"} <= set(r)
+    best = max(records, key=gait_quality_key)
+    assert [r for r in records if r["best"]][-1] == best
+    assert json.loads((dual_job / "best.json").read_text())["iteration"] == best["iteration"]
+    assert policy_file(dual_job)[1] == "best"
+    shipped = load_policy(dual_job / "best.pt").policy.state_dict()
+    played = load_synthesizer(dual_job).policy.policy.state_dict()
+    assert all(torch.equal(shipped[k], played[k]) for k in shipped)
+    # fewer falls beat less force; equal falls: less force wins
+    assert gait_quality_key({"falls": 1, "residual_force_mean_n": 900}) > gait_quality_key(
+        {"falls": 2, "residual_force_mean_n": 10})
+    assert gait_quality_key({"falls": 2, "residual_force_mean_n": 10}) > gait_quality_key(
+        {"falls": 2, "residual_force_mean_n": 11})

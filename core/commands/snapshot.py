@@ -11,8 +11,8 @@ it reads is written atomically, and the checkpoint is copied before the progress
 import os
 import shutil
 
-KEEP = ("config.json", "repairs.json", "checkpoint.pt", "checkpoint.json", "progress.jsonl", "model.pt",
-        "model.json", "policy.pt", "policy.json")
+KEEP = ("config.json", "repairs.json", "checkpoint.pt", "checkpoint.json", "progress.jsonl", "evals.jsonl",
+        "best.pt", "best.json", "model.pt", "model.json", "policy.pt", "policy.json")
 """The files kept, in copy order (the checkpoint before the progress that must cover it)."""
 
 

@@ -18,8 +18,7 @@ def add_parser(subparsers):
 
 def run(args):
     from ..cli import CommandError
-    from ..evaluate import residual_magnitudes
-    from ..synthesis.gait import gait_figures
+    from ..synthesis.gait_eval import run_figures
     from ..synthesis.synthesize import save_result, synthesize
 
     if not os.path.exists(os.path.join(args.job_dir, "policy.pt")):
@@ -33,11 +32,6 @@ def run(args):
     torch.set_num_threads(1)
     run_ = synthesize(args.job_dir, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
-    figures = {"seconds": args.seconds, "frames": int(run_["qpos"].shape[0]), "falls": int(run_["falls"]),
-               "flights": int(run_["flights"]), "blowups": int(run_["blowups"]),
-               "residual_force_mean_n": round(float(residual_magnitudes(run_).mean()), 1),
-               **{k: round(v, 3) for k, v in gait_figures(run_).items()},
-               "wall_s": round(run_["wall_s"], 2), "realtime_factor": round(run_["realtime_factor"], 1),
-               "distance_m": round(float(abs(run_["qpos"][-1, :2] - run_["qpos"][0, :2]).sum()), 2), "out": args.out}
+    figures = {**run_figures(run_), "seconds": args.seconds, "out": args.out}
     print(json.dumps(figures) if args.json else "\n".join(f"{k:16s} {v}" for k, v in figures.items()))
     return 0

@@ -34,6 +34,7 @@ def run(args):
     from ..cli import CommandError
     from ..jobs import run_training
     from ..jobs.files import read_json, write_json
+    from ..synthesis.gait_eval import gait_evaluator, gait_quality_key
     from ..synthesis.job import build_dual, dual_env_shards, resolve_dual
 
     saved = os.path.join(args.job_dir, "config.json")
@@ -77,7 +78,8 @@ def run(args):
 
     result = run_training(dual_env_shards(job, problem), job.ppo, job.budget, args.job_dir, resume=args.resume,
                           job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
-                          init_from=args.init_from)
+                          init_from=args.init_from, evaluate=gait_evaluator(job, problem, job.evaluation),
+                          eval_interval_s=job.evaluation.interval_s, eval_key=gait_quality_key)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0

@@ -57,15 +57,17 @@ class EvalLog:
 
     evaluate: policy (obs -> mean action) -> metrics dict (core.evaluate.metrics_of's keys).
     interval_s: seconds of training between evaluations (0: only at the end).
+    key: metrics -> sort key, larger is better (quality_key; a motion synthesizer's is
+    core.synthesis.gait_eval.gait_quality_key).
     """
 
-    def __init__(self, job_dir, evaluate, interval_s=30.0):
+    def __init__(self, job_dir, evaluate, interval_s=30.0, key=quality_key):
         self.job_dir = pathlib.Path(job_dir)
-        self.evaluate, self.interval_s = evaluate, float(interval_s)
+        self.evaluate, self.interval_s, self.key = evaluate, float(interval_s), key
         done = read_evals(job_dir)
         self.last_wall_s = done[-1]["wall_s"] if done else None
         best = best_record(job_dir)
-        self.best_key = quality_key(best) if best else None
+        self.best_key = key(best) if best else None
 
     def due(self, wall_s, final=False):
         """Whether to evaluate after an iteration ending at wall_s seconds of training: the
@@ -80,7 +82,7 @@ class EvalLog:
 
         metrics = self.evaluate(InferencePolicy.from_ppo(ppo))
         record = _clean({"iteration": iteration, "samples": samples, "wall_s": wall_s, **metrics})
-        key = quality_key(record)
+        key = self.key(record)
         record["best"] = self.best_key is None or key > self.best_key
         if record["best"]:
             self.best_key = key

@@ -41,7 +41,7 @@ from ..sampling import make_sampler
 from . import status as st
 from .budget import Budget
 from .checkpoint import has_checkpoint, load_checkpoint, load_for_resume, save_checkpoint, save_policy
-from .evals import EvalLog, clear_evals, truncate_evals
+from .evals import EvalLog, clear_evals, quality_key, truncate_evals
 from .lock import JobLock
 from .progress import append_progress, clear_progress, truncate_progress
 from .signals import StopFlag
@@ -124,7 +124,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, *a
 
 def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
                  job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None,
-                 evaluate=None, eval_interval_s=30.0):
+                 evaluate=None, eval_interval_s=30.0, eval_key=None):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
 
     env_factory: () -> VecEnv (see core.ppo.rollout), or an EnvShards recipe (needed for more
@@ -143,6 +143,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
     evaluate:    optional policy -> metrics (core.evaluate): played after the first iteration,
                  every eval_interval_s seconds of training and at the end; evals.jsonl and
                  best.pt (core.jobs.evals). Its time counts as training time: the user waits it.
+    eval_key:    optional metrics -> sort key of "best" (default core.jobs.evals.quality_key).
     """
     job_dir = pathlib.Path(job_dir)
     job_dir.mkdir(parents=True, exist_ok=True)
@@ -193,7 +194,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
 
             if iteration == 0:
                 save_checkpoint(job_dir, ppo, sampling, meta_now())  # so a resume always has a start
-            evals = EvalLog(job_dir, evaluate, eval_interval_s) if evaluate else None
+            evals = EvalLog(job_dir, evaluate, eval_interval_s, eval_key or quality_key) if evaluate else None
             T = ppo.rollout_length(sampling.num_envs)
             aborted = False
             session_start, base_elapsed = time.monotonic(), elapsed

@@ -3,8 +3,10 @@
 Config JSON (unknown keys are errors):
     {"kinematic": "jobs/cvae", "segments": 5, "env": {EnvConfig}, "reward_preset": "ballet-paper",
      "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0,
-     "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null}}
-     (core.sampling; no section: one worker process per env.num_threads when 2 or more)
+     "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null},
+     "evaluation": {"interval_s": 300, "seconds": 120, "seed": 0}}
+     (sampler: core.sampling; no section: one worker process per env.num_threads when 2 or
+     more. evaluation: core.synthesis.gait_eval, the synthesis played to keep the best policy)
 The clips, their skeleton and the train/test split are the kinematic model's. A relative
 `kinematic` is taken from the job folder and kept relative in its config.json, so a model
 folder holding both jobs (models/cmu_locomotion/) can move as a whole.
@@ -23,6 +25,7 @@ from ..jobs import Budget
 from ..ppo.config import ppo_config
 from ..sampling import EnvShards, SamplerConfig
 from ..sampling.config import sampler_from_config
+from .gait_eval import GaitEvaluationConfig
 
 DUAL_REWARD_PRESET = "dual"
 """The paper's weights plus the forecast's path and heading and a regularizer that does not
@@ -33,7 +36,7 @@ with it, a Bandai dual policy turned left ~1.4 rad/s whatever its forecasts did;
 without it, 0.56 rad/s with no more falls (README). Saved jobs without the key had it (the
 paper's 6-D root wrench)."""
 TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed",
-            "sampler"}
+            "sampler", "evaluation"}
 
 
 @dataclasses.dataclass
@@ -48,6 +51,7 @@ class DualJob(JobMethods):
     budget: Budget
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
+    evaluation: GaitEvaluationConfig = dataclasses.field(default_factory=GaitEvaluationConfig)
 
     @property
     def kinematic_dir(self):
@@ -79,7 +83,8 @@ def resolve_dual(raw, saved=False, job_dir=None):
                   reward=reward_config(raw.get("reward_preset", DUAL_REWARD_PRESET), **(raw.get("reward") or {})),
                   ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
-                  sampler=sampler_from_config(raw.get("sampler"), env))
+                  sampler=sampler_from_config(raw.get("sampler"), env),
+                  evaluation=from_dict(GaitEvaluationConfig, raw.get("evaluation") or {}, "evaluation"))
     job.job_dir = os.path.abspath(job_dir) if job_dir else None
     return job
 

@@ -38,12 +38,13 @@ class Synthesizer:
 
 
 def load_synthesizer(job_dir):
-    """The Synthesizer of a train-dual job folder (config.json, policy.pt, its kinematic job)."""
-    from ..jobs import load_policy
+    """The Synthesizer of a train-dual job folder (config.json, its kinematic job, and the
+    best policy it evaluated while training, best.pt, else its last, policy.pt)."""
+    from ..jobs import load_policy, policy_file
     from .job import build_dual, load_dual_job
 
     job = load_dual_job(job_dir)
-    return Synthesizer(job, build_dual(job), load_policy(job_dir))
+    return Synthesizer(job, build_dual(job), load_policy(policy_file(job_dir)[0]))
 
 
 ACTION_SEED_OFFSET = 104_729

@@ -16,7 +16,8 @@ TINY_SYNTH = {"kinematic": {"cvae": {"enc_hidden": 32, "dec_hidden": 48, "mlp_hi
                             "steps_per_iteration": 24, "data": {"stride": 3}},
               "control": {"env": {"num_envs": 2, "num_threads": 1},
                           "ppo": {"samples_per_iter": 128, "minibatch_size": 64, "epochs": 1, "policy_hidden": [32],
-                                  "value_hidden": [32]}}}
+                                  "value_hidden": [32]},
+                          "evaluation": {"seconds": 2}}}
 
 
 def main(workdir, *clips):
