@@ -204,7 +204,7 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
         if prefs.sampler_section(context):
             config.setdefault("sampler", prefs.sampler_section(context))
         jobs.write_job(job_dir, config, meta)
-        jobs.launch(job_dir, python, threads=config["env"]["num_threads"])
+        jobs.launch(job_dir, python, threads=prefs.get(context).threads)
     except Exception:
         import shutil
 

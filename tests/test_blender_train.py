@@ -10,7 +10,7 @@ def test_train_cancel_resume_done(tmp_path):
     out = run_script("check_train.py", tmp_path, user_dir=tmp_path, timeout=240)
     assert out["train_returned_s"] < 5, "Train RFC must not wait for the worker"
     assert {"job.json", "motion.npz", "blender.json", "worker.pid"} <= set(out["files"])
-    # New jobs use every core (up to 8) unless told otherwise; a job's own env.num_threads wins.
+    # New jobs use every core (up to 8) unless told otherwise; the preference is the worker's --threads.
     assert out["default_threads"] == max(1, min(len(os.sched_getaffinity(0)), 8))
     command = out["worker_command"]
     assert command[command.index("--threads") + 1] == "1", command

@@ -56,6 +56,7 @@ def main(workdir):
     obj = bpy.context.object
     bpy.context.scene.rfc.armature = obj
     out = {"default_threads": prefs.get(bpy.context).threads}
+    prefs.FALLBACK.threads = 1  # the preference is the worker's --threads: one, for a tiny job
     t0 = time.monotonic()
     assert bpy.ops.rfc.train(iterations=30, overrides=json.dumps(TINY)) == {"FINISHED"}
     out["train_returned_s"] = time.monotonic() - t0
