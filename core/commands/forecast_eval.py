@@ -45,7 +45,8 @@ def run(args):
     physics = []
     for d in dual_dirs:
         forecast, job = physics_forecaster(d)
-        meta = read_json(os.path.join(d, "policy.json"), {}) or {}
+        # the policy physics_forecaster plays: best.pt's record (best.json) when there is one
+        meta = read_json(os.path.join(d, "best.json"), None) or read_json(os.path.join(d, "policy.json"), {}) or {}
         physics.append((dual_label(job), forecast, {"job_dir": os.path.abspath(d),
                                                    "budget": f"{meta.get('iteration', '?')} it, {meta.get('samples', '?')} samples"}))
     first = models[0][1].meta

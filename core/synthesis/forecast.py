@@ -18,13 +18,14 @@ def dual_label(job):
 
 
 def physics_forecaster(job_dir, batch=BATCH):
-    """(forecast(past_feats, past_qpos, n_samples, seed) -> (S, W, f, H), job) of a train-dual job."""
-    from ..jobs import load_policy
+    """(forecast(past_feats, past_qpos, n_samples, seed) -> (S, W, f, H), job) of a train-dual job,
+    with the policy synthesis plays (best.pt when the job has one, else policy.pt)."""
+    from ..jobs import load_policy, policy_file
     from .job import build_dual, make_dual_env, load_dual_job
 
     job = load_dual_job(job_dir)
     problem = build_dual(job)
-    policy = load_policy(job_dir)
+    policy = load_policy(policy_file(job_dir)[0])
     env = make_dual_env(job, problem, num_envs=batch, segments=1, num_threads=job.env.num_threads, init_noise=0.0)
     policy.check_fits(env, job_dir)
     env.auto_reset = False
