@@ -26,7 +26,7 @@ fast-preset iteration (32 envs split in shards of 4), so more cores buy little."
 def default_threads():
     """CPU threads a new training job uses unless the user says otherwise: every core this
     process may run on, up to MAX_DEFAULT_THREADS. One thread (the default until session 9)
-    left a second core idle: on the 2-core machine a 75-second job of 05_06 trained 181-193 k
+    left a second core idle: on the 2-core machine a 75-second job of 05_06 trained 180-193 k
     samples on 1 thread and 246-291 k on 2 (two interleaved rounds, 1.3-1.6x)."""
     try:
         cores = len(os.sched_getaffinity(0))
