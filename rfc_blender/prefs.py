@@ -19,8 +19,8 @@ ADDON_ID = __package__.rsplit(".", 1)[0] if "." in __package__ else __package__
 
 
 MAX_DEFAULT_THREADS = 8
-"""Past this many workers the learner's serial update and the weight hand-offs dominate a
-fast-preset iteration (32 envs split in shards of 4), so more cores buy little."""
+"""A cap, not a measured optimum (only 1 and 2 were measured): the fast preset's 32 envs
+split into shards of 4 at 8 workers, while the learner's update stays on one core."""
 
 
 def default_threads():

@@ -124,7 +124,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, *a
 
 def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
                  job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None,
-                 evaluate=None, eval_interval_s=30.0, eval_key=None):
+                 evaluate=None, eval_interval_s=30.0, eval_key=quality_key):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
 
     env_factory: () -> VecEnv (see core.ppo.rollout), or an EnvShards recipe (needed for more
@@ -143,7 +143,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
     evaluate:    optional policy -> metrics (core.evaluate): played after the first iteration,
                  every eval_interval_s seconds of training and at the end; evals.jsonl and
                  best.pt (core.jobs.evals). Its time counts as training time: the user waits it.
-    eval_key:    optional metrics -> sort key of "best" (default core.jobs.evals.quality_key).
+    eval_key:    metrics -> sort key of "best", larger is better (core.jobs.evals.quality_key).
     """
     job_dir = pathlib.Path(job_dir)
     job_dir.mkdir(parents=True, exist_ok=True)
@@ -194,7 +194,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
 
             if iteration == 0:
                 save_checkpoint(job_dir, ppo, sampling, meta_now())  # so a resume always has a start
-            evals = EvalLog(job_dir, evaluate, eval_interval_s, eval_key or quality_key) if evaluate else None
+            evals = EvalLog(job_dir, evaluate, eval_interval_s, eval_key) if evaluate else None
             T = ppo.rollout_length(sampling.num_envs)
             aborted = False
             session_start, base_elapsed = time.monotonic(), elapsed

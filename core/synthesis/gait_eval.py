@@ -19,13 +19,13 @@ a policy that falls every 10 s from one that falls every 30 s, not finer.
 import dataclasses
 
 from ..config_util import ConfigError
+from ..training import EvaluationConfig
 
-EVALUATION_KEYS = ("interval_s", "seconds", "seed")
 
-
-@dataclasses.dataclass(frozen=True)
-class GaitEvaluationConfig:
-    """A dual job's `evaluation` section (not part of what a resume must keep)."""
+@dataclasses.dataclass
+class GaitEvaluationConfig(EvaluationConfig):
+    """A dual job's `evaluation` section (not part of what a resume must keep): an imitation
+    job's (interval_s, checked there), with how much synthesis one evaluation plays."""
 
     interval_s: float = 300.0
     """Seconds of training between two evaluations (0: only after the first and the last
@@ -36,8 +36,7 @@ class GaitEvaluationConfig:
     """Seed of the evaluation's synthesis (forecasts, action noise, restarts)."""
 
     def __post_init__(self):
-        if not self.interval_s >= 0:
-            raise ConfigError(f"evaluation.interval_s must be >= 0 seconds, got {self.interval_s!r}")
+        super().__post_init__()
         if not self.seconds > 0:
             raise ConfigError(f"evaluation.seconds must be > 0, got {self.seconds!r}")
 
