@@ -39,7 +39,7 @@ instead of the paper's 0.1. With the tracking bound, against both old settings (
 seed 0): 05_06 tracks 72 frames against 51; 02_01 plays whole at 180 k samples against 300 k;
 35_17 tracks 36 frames against 20. It costs residual force: 28 % of body weight against 13 %
 on 05_06, 47 % against 23 % on 35_17."""
-IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.01}
+IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True}
 """Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
 a third fewer physics steps per sample, so ~1.27x the samples in a minute (bench_quality, one
 core per job, side by side, seed 0). At equal minutes it tracked as well or better: 5 min on
@@ -50,8 +50,13 @@ core per job, side by side, seed 0). At equal minutes it tracked as well or bett
 against 145 mm; 02_01 40 against 42 mm) but sinks deeper (30 and 25 mm against 22 and 21), so
 300 it is. A stiffer floor contact (time constant 0.01 s, MuJoCo's default 0.02), side by side
 at 300 Hz for 4 min: feet sink 18 and 16 mm against 22 and 21 (05_06, 02_01), tracking as well
-(111 frames both; 02_01 43 / 13 mm against 49 / 13). Saved jobs keep what they trained with
-(their config spells out the timestep; a contact setting missing from it means the old one)."""
+(111 frames both; 02_01 43 / 13 mm against 49 / 13). That 0.01 was in fact 0.015: MuJoCo
+mixes a contact's parameters from both geoms, and the body geoms keep 0.02. Now the floor
+decides its contacts, at 0.007 s (about two 300 Hz steps, the stiffest MuJoCo allows), side by
+side for 5 min, seed 0: feet sink at most 9 mm against 16 (02_01, tracking 37 / 12 mm against
+38 / 11) and 9 against 17 (05_06, 113 frames at 138 mm against 112 at 129); the floor deciding
+at 0.01: 11 and 15 mm. Saved jobs keep what they trained with (their config spells out the
+timestep; a contact setting missing from it means the old one)."""
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
 

@@ -133,3 +133,24 @@ def test_a_bvh_channel_near_pi_gets_a_limit_like_its_mirror():
     assert np.allclose(left, right, atol=0.1)
     widths = m.jnt_range[1:, 1] - m.jnt_range[1:, 0]
     assert widths.max() < np.pi, "no hinge of a walking clip is left without a limit"
+
+
+def _foot_contact_params(hum):
+    """(solref, friction) of the contacts of the humanoid dropped 5 cm into the floor."""
+    m = hum.model
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    lowest = min(float(d.geom_xpos[g, 2]) for g in range(1, m.ngeom))
+    d.qpos[2] -= lowest + 0.05  # every low geom now reaches below the floor
+    mujoco.mj_forward(m, d)
+    assert d.ncon > 0
+    return d.contact[0].solref.copy(), d.contact[0].friction[0]
+
+
+def test_the_floor_decides_its_contacts_when_asked_and_mujoco_mixes_them_otherwise(ballet):
+    mixed = build(ballet, floor_timeconst_s=0.01, floor_friction=0.6)
+    solref, friction = _foot_contact_params(mixed)
+    assert solref[0] == pytest.approx(0.015) and friction == pytest.approx(1.0)  # the mean, the larger
+    floor = build(ballet, floor_timeconst_s=0.01, floor_friction=0.6, floor_decides_contact=True)
+    solref, friction = _foot_contact_params(floor)
+    assert solref[0] == pytest.approx(0.01) and friction == pytest.approx(0.6)

@@ -16,20 +16,31 @@ def _floor_timeconst(model):
     return float(model.geom_solref[model.geom("floor").id][0])
 
 
-def test_a_new_job_simulates_at_300_hz_with_10_steps_per_action_on_a_stiffer_floor(walk):
+def test_a_new_job_simulates_at_300_hz_with_10_steps_per_action_on_a_stiffer_floor_that_decides(walk):
     job = resolve({"clip": walk})
     assert job.humanoid.timestep_s == pytest.approx(1 / 300)
     assert job.env.max_tracking_error_m == 0.3 and job.ppo.log_std == -1.6
     env = make_env(job, *build_problem(job)[1:], num_envs=1)
     assert env.model.opt.timestep == pytest.approx(1 / 300) and env.substeps == 10
-    assert _floor_timeconst(env.model) == pytest.approx(0.01)
+    assert _floor_timeconst(env.model) == pytest.approx(0.007)
+    assert env.model.geom_priority[env.model.geom("floor").id] == 1  # the floor's contact, not a mix
+
+
+def test_a_job_saved_before_the_floor_decided_keeps_its_mixed_contact(walk, tmp_path):
+    saved = resolve({"clip": walk}).to_dict()
+    saved["humanoid"]["floor_timeconst_s"] = 0.01
+    del saved["humanoid"]["floor_decides_contact"]  # a setting its version did not have yet
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    job = read_config_file(str(tmp_path / "config.json"))
+    env = make_env(job, *build_problem(job)[1:], num_envs=1)
+    assert _floor_timeconst(env.model) == pytest.approx(0.01) and env.model.geom_priority[env.model.geom("floor").id] == 0
 
 
 def test_a_saved_job_keeps_the_papers_450_hz(walk, tmp_path):
     """A job saved before the default changed spells its timestep out: it resumes at 450 Hz."""
     saved = resolve({"clip": walk}).to_dict()
     saved["humanoid"]["timestep_s"] = 1 / 450
-    del saved["humanoid"]["floor_timeconst_s"]  # a setting its version did not have yet
+    del saved["humanoid"]["floor_timeconst_s"], saved["humanoid"]["floor_decides_contact"]  # not in its version yet
     (tmp_path / "config.json").write_text(json.dumps(saved))
     job = read_config_file(str(tmp_path / "config.json"))
     env = make_env(job, *build_problem(job)[1:], num_envs=1)

@@ -1,5 +1,6 @@
 """run_training in-process on the toy env: outputs, checkpoints, failures, resume rules."""
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -8,6 +9,8 @@ import torch
 from core.config_util import ConfigError
 from core.jobs import Budget, load_checkpoint, load_policy, read_progress, read_status, run_training
 from core.jobs.checkpoint import save_checkpoint
+from core.jobs.run import _load_warm_start
+from core.ppo.trainer import adapt_rate
 from core.ppo import PPO, Collector, ppo_config
 from toy_env import TOY_PPO, PointMassEnv
 
@@ -124,7 +127,7 @@ def test_warm_start_takes_the_networks_of_another_job_and_numbers_from_one(tmp_p
     res = run_training(PointMassEnv, lower_lr, Budget(iterations=1), tmp_path / "next", init_from=tmp_path / "first")
     assert (res.iteration, res.samples) == (1, 512)
     meta, state, _ = load_checkpoint(tmp_path / "next")
-    assert meta["init_from"] == {"job_dir": str(tmp_path / "first"), "iteration": 3, "samples": 1536}
+    assert meta["init_from"] == {"job_dir": str(tmp_path / "first"), "policy": "last", "iteration": 3, "samples": 1536}
     # One iteration from the first job's networks, not from a fresh start: the warm job's
     # first update starts where the first job ended (its normalizer counts its samples too).
     _, first_state, _ = load_checkpoint(tmp_path / "first")
@@ -140,6 +143,45 @@ def test_warm_start_takes_the_networks_of_another_job_and_numbers_from_one(tmp_p
         run_training(WiderPointMass, CFG, Budget(iterations=1), tmp_path / "other", init_from=tmp_path / "first")
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path / "none", init_from=tmp_path / "missing")
+
+
+def test_warm_start_from_the_best_policy_takes_its_weights_and_the_checkpoints_value_net(tmp_path):
+    run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path / "early")
+    run_training(PointMassEnv, CFG, Budget(iterations=3), tmp_path / "first")
+    with pytest.raises(FileNotFoundError, match="best.pt"):
+        run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path / "x", init_from=tmp_path / "first", init_policy="best")
+    shutil.copyfile(tmp_path / "early" / "policy.pt", tmp_path / "first" / "best.pt")  # its best: iteration 1
+    meta, state = _load_warm_start(tmp_path / "first", "best")
+    _, early, _ = load_checkpoint(tmp_path / "early")
+    _, first, _ = load_checkpoint(tmp_path / "first")
+    assert (meta["iteration"], meta["samples"]) == (1, 512)
+    assert all(torch.equal(tensor, early["policy"][name]) for name, tensor in state["policy"].items())
+    assert not all(torch.equal(tensor, first["policy"][name]) for name, tensor in state["policy"].items())
+    for name, tensor in state["value"].items():
+        assert torch.equal(tensor, first["value"][name])
+    assert state["normalizer"]["count"] == early["normalizer"]["count"] < first["normalizer"]["count"]
+    run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path / "next", init_from=tmp_path / "first", init_policy="best")
+    assert load_checkpoint(tmp_path / "next")[0]["init_from"] == {
+        "job_dir": str(tmp_path / "first"), "policy": "best", "iteration": 1, "samples": 512}
+    with pytest.raises(ValueError, match="init_policy"):
+        run_training(PointMassEnv, CFG, Budget(iterations=1), tmp_path / "y", init_from=tmp_path / "first", init_policy="top")
+
+
+def test_target_kl_adapts_the_policy_rate_and_a_resume_keeps_it(tmp_path):
+    assert adapt_rate(1e-4, 0.05, 0.01, 1e-4) == pytest.approx(1e-4 / 1.5)  # KL above 2x target: slower
+    assert adapt_rate(1e-5, 0.001, 0.01, 1e-4) == pytest.approx(1.5e-5)      # below half: faster
+    assert adapt_rate(1e-5, 0.01, 0.01, 1e-4) == 1e-5                       # in the band: unchanged
+    assert adapt_rate(1e-4, 0.001, 0.01, 1e-4) == 1e-4                      # never above the configured rate
+    assert adapt_rate(1.2e-6, 1.0, 0.01, 1e-4) == pytest.approx(1e-6)       # nor below 1 % of it
+    tiny = ppo_config("fast", **{**TOY_PPO, "target_kl": 1e-9})  # every update is "too far"
+    run_training(PointMassEnv, tiny, Budget(iterations=2), tmp_path)
+    run_training(PointMassEnv, tiny, Budget(iterations=3), tmp_path, resume=True)
+    rates = [r["policy_lr"] for r in read_progress(tmp_path)]
+    assert rates == pytest.approx([TOY_PPO["policy_lr"] / 1.5 ** k for k in (1, 2, 3)])
+    plain = run_training(PointMassEnv, CFG, Budget(iterations=2), tmp_path / "plain")
+    assert plain.iteration == 2 and {r["policy_lr"] for r in read_progress(tmp_path / "plain")} == {TOY_PPO["policy_lr"]}
+    with pytest.raises(ConfigError, match="target_kl"):
+        ppo_config("fast", target_kl=0)
 
 
 class Exploding(PointMassEnv):

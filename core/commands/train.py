@@ -4,6 +4,7 @@ import os
 
 from ..envs.config import REWARD_PRESETS
 from ..sampling.cli_flags import add_sampling_flags, apply_sampling_flags
+from ..jobs.cli_flags import add_warm_start_flags
 
 
 def add_parser(subparsers):
@@ -28,8 +29,7 @@ def add_parser(subparsers):
     add_sampling_flags(p)
     p.add_argument("--job-dir", required=True, help="where the config, progress, checkpoints and policy go")
     p.add_argument("--resume", action="store_true", help="continue the job in --job-dir from its last checkpoint")
-    p.add_argument("--init-from", metavar="JOB_DIR",
-                   help="warm start a new job from another job's last checkpoint (same observation and action sizes)")
+    add_warm_start_flags(p)
     p.add_argument("--print-config", action="store_true", help="print the fully resolved config and exit")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stdout")
 
@@ -126,7 +126,8 @@ def _train(args, job, hum, ref, repairs):
 
     result = run_training(env_shards(job, hum, ref), job.ppo, job.budget, args.job_dir, resume=args.resume,
                           job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
-                          init_from=args.init_from, evaluate=job_evaluator(job, hum, ref),
+                          init_from=args.init_from, init_policy=args.init_policy,
+                          evaluate=job_evaluator(job, hum, ref),
                           eval_interval_s=job.evaluation.interval_s)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")

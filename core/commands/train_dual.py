@@ -3,6 +3,7 @@ import json
 import os
 
 from ..sampling.cli_flags import add_sampling_flags, apply_sampling_flags
+from ..jobs.cli_flags import add_warm_start_flags
 
 
 def add_parser(subparsers):
@@ -25,8 +26,7 @@ def add_parser(subparsers):
     add_sampling_flags(p)
     p.add_argument("--job-dir", required=True)
     p.add_argument("--resume", action="store_true")
-    p.add_argument("--init-from", metavar="JOB_DIR",
-                   help="warm start a new job from another job's last checkpoint (same observation and action sizes)")
+    add_warm_start_flags(p)
     p.add_argument("--quiet", action="store_true")
 
 
@@ -78,7 +78,8 @@ def run(args):
 
     result = run_training(dual_env_shards(job, problem), job.ppo, job.budget, args.job_dir, resume=args.resume,
                           job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
-                          init_from=args.init_from, evaluate=gait_evaluator(job, problem, job.evaluation),
+                          init_from=args.init_from, init_policy=args.init_policy,
+                          evaluate=gait_evaluator(job, problem, job.evaluation),
                           eval_interval_s=job.evaluation.interval_s, eval_key=gait_quality_key)
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")

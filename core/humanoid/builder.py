@@ -12,9 +12,10 @@ BODY_CONTYPE, FLOOR_CONTYPE = 2, 1
 ROOT_JOINT = "root"
 
 
-def _floor(spec, friction, timeconst):
+def _floor(spec, friction, timeconst, decides=False):
     floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
     floor.contype, floor.conaffinity = FLOOR_CONTYPE, BODY_CONTYPE
+    floor.priority = 1 if decides else 0  # a higher priority geom's contact parameters are used as they are
     floor.friction = [friction, 0.005, 0.0001]
     floor.solref = [timeconst, 1.0]
     floor.rgba = [0.8, 0.8, 0.8, 1]
@@ -81,7 +82,7 @@ def build_spec(clip, config=None):
     spec.option.timestep = config.timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.compiler.degree = False
-    _floor(spec, config.floor_friction, config.floor_timeconst_s)
+    _floor(spec, config.floor_friction, config.floor_timeconst_s, config.floor_decides_contact)
 
     bodies, all_geoms = [], []
     for plan in plans:

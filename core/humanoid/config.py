@@ -29,3 +29,8 @@ class HumanoidConfig:
     floor_timeconst_s: float = 0.02
     """Time constant of the floor contact (MuJoCo solref[0]; 0.02 is MuJoCo's default): how
     soft it is, so how deep a foot sinks under load. At least two simulation steps."""
+    floor_decides_contact: bool = False
+    """True: the floor's friction and time constant are the contact's (the floor geom has the
+    higher MuJoCo priority). False, as jobs before this setting were built: MuJoCo mixes them
+    with the body geoms' own (solref 0.02, friction 1): the time constant is the mean of the two
+    (so a floor_timeconst_s of 0.01 gave contacts of 0.015) and the friction the larger."""

@@ -4,7 +4,7 @@ Each line: iteration (1-based), samples (cumulative), wall_s (training seconds a
 resumes), time (unix), imitation_return (mean return of the episodes that finished this
 iteration, without the residual-force term; the plain return when the env gives no split),
 return, episode_len, episodes, reward_mean, residual_force_mean, unstable, steps_per_s,
-eta_s, rollout_s, update_s, policy_loss, value_loss, approx_kl, clip_frac, and terms
+eta_s, rollout_s, update_s, policy_loss, value_loss, approx_kl, clip_frac, policy_lr, and terms
 {name: mean per step}. Values that do not exist this iteration are null.
 """
 import json

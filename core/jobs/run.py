@@ -21,11 +21,11 @@ Stopping:
 Resuming with a changed PPO config or job_config is refused (ConfigError naming the
 changed keys); the budget may change (e.g. to train longer). To go on with other settings
 (longer episodes, a lower learning rate), start a new job with `init_from`: a warm start
-from another job's last checkpoint (networks and normalizer; fresh optimizer, numbering
-from 1). A resume with no checkpoint yet (killed while starting) starts from scratch. Env
-episodes restart on resume (the simulator state mid-episode is not checkpointed); each
-sampling worker's random streams (episodes, action noise) continue via the sampler's
-state_dict (core.sampling).
+from another job's last checkpoint, or its best policy (`init_policy="best"`): networks and
+normalizer; fresh optimizer, numbering from 1. A resume with no checkpoint yet (killed while
+starting) starts from scratch. Env episodes restart on resume (the simulator state mid-episode is not
+checkpointed); each sampling worker's random streams (episodes, action noise) continue via
+the sampler's state_dict (core.sampling).
 """
 import dataclasses
 import os
@@ -40,7 +40,8 @@ from ..ppo.trainer import PPO
 from ..sampling import make_sampler
 from . import status as st
 from .budget import Budget
-from .checkpoint import has_checkpoint, load_checkpoint, load_for_resume, save_checkpoint, save_policy
+from .checkpoint import (has_checkpoint, load_checkpoint, load_for_resume, load_policy, policy_file, save_checkpoint,
+                         save_policy)
 from .evals import EvalLog, clear_evals, quality_key, truncate_evals
 from .lock import JobLock
 from .progress import append_progress, clear_progress, truncate_progress
@@ -100,12 +101,25 @@ def _load_compatible(job_dir, cfg_hash, fingerprint):
     return saved, note
 
 
-def _load_warm_start(init_from):
-    """(meta, ppo state) of the job to start from; FileNotFoundError if it has no checkpoint."""
+def _load_warm_start(init_from, policy="last"):
+    """(meta, ppo state) to start from: the networks of job `init_from`'s last checkpoint; with
+    policy "best", its best.pt's policy and normalizer in their place (and best's iteration and
+    samples in meta). The value net stays the checkpoint's (best.pt holds none): a later
+    policy's value function, a close start that the first updates correct.
+    FileNotFoundError if the job has no checkpoint (or no best.pt when asked for it)."""
+    if policy not in WARM_POLICIES:
+        raise ValueError(f"init_policy {policy!r}: choose {' or '.join(WARM_POLICIES)}")
     if not has_checkpoint(init_from):
         raise FileNotFoundError(f"{init_from}: no checkpoint to start from (init_from needs a trained job directory)")
     meta, ppo_state, _ = load_checkpoint(init_from)
+    if policy == "best":
+        best = load_policy(policy_file(init_from, "best")[0])
+        ppo_state = dict(ppo_state, **best.state_dict())
+        meta = dict(meta, **{k: best.meta[k] for k in ("iteration", "samples") if k in best.meta})
     return meta, ppo_state
+
+
+WARM_POLICIES = ("last", "best")
 
 
 def _check_dims(init_from, meta, sampling):
@@ -124,7 +138,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, *a
 
 def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
                  job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None,
-                 evaluate=None, eval_interval_s=30.0, eval_key=quality_key):
+                 init_policy="last", evaluate=None, eval_interval_s=30.0, eval_key=quality_key):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
 
     env_factory: () -> VecEnv (see core.ppo.rollout), or an EnvShards recipe (needed for more
@@ -140,6 +154,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
     sampler:     SamplerConfig (core.sampling): local or Ray, number of workers; None = local, 1.
     init_from:   optional job directory whose checkpoint's networks start a new job (ignored
                  when resuming: the job's own checkpoint has them by then).
+    init_policy: "last" (the checkpoint's policy) or "best" (init_from's best.pt: what it plays).
     evaluate:    optional policy -> metrics (core.evaluate): played after the first iteration,
                  every eval_interval_s seconds of training and at the end; evals.jsonl and
                  best.pt (core.jobs.evals). Its time counts as training time: the user waits it.
@@ -159,9 +174,9 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
     if saved is not None:
         warm_origin = saved[0].get("init_from")
     elif init_from:
-        warm = _load_warm_start(init_from)
-        warm_origin = {"job_dir": os.path.abspath(init_from), "iteration": warm[0]["iteration"],
-                       "samples": warm[0]["samples"]}
+        warm = _load_warm_start(init_from, init_policy)
+        warm_origin = {"job_dir": os.path.abspath(init_from), "policy": init_policy,
+                       "iteration": warm[0]["iteration"], "samples": warm[0]["samples"]}
     sampling = None  # the Sampler: the environments of all its shards, wherever they run
     with StopFlag() as signal_flag:
         stop = (lambda: signal_flag.is_set() or stop_flag.is_set()) if stop_flag else signal_flag.is_set

@@ -51,6 +51,13 @@ class PPOConfig:
     """Running mean/std observation normalization, updated while collecting."""
     obs_clip: float = 5.0
     """Normalized observations are clipped to [-obs_clip, obs_clip]."""
+    target_kl: float | None = None
+    """None: the policy learns at policy_lr throughout. A number: after each update the policy's
+    learning rate is divided by 1.5 when the update's mean approx_kl was above twice this, and
+    multiplied by 1.5 (up to policy_lr, down to policy_lr / 100) when it was below half: the
+    rate follows how far each update moves the policy (core.ppo.trainer.adapt_rate). Why: a
+    long synthesizer training at policy_lr 1e-4 and std 0.1 ran at approx_kl 0.1-0.2 with half
+    its ratios clipped for 10 M samples, and its falls went up and down instead of down."""
 
     def __post_init__(self):
         checks = [
@@ -65,6 +72,7 @@ class PPOConfig:
             (self.policy_lr > 0 and self.value_lr > 0, "learning rates must be positive"),
             (self.max_grad_norm is None or self.max_grad_norm > 0, "max_grad_norm must be > 0 or null"),
             (self.obs_clip > 0, "obs_clip must be positive"),
+            (self.target_kl is None or self.target_kl > 0, "target_kl must be > 0 or null"),
             (all(int(h) >= 1 for h in self.policy_hidden + self.value_hidden), "hidden sizes must be >= 1"),
         ]
         for ok, msg in checks:

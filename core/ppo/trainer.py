@@ -24,6 +24,24 @@ from .networks import GaussianPolicy, ValueNet
 from .normalizer import RunningNormalizer
 
 
+RATE_STEP = 1.5
+"""Factor by which adapt_rate moves the learning rate per update."""
+RATE_FLOOR = 0.01
+"""adapt_rate never goes below this share of the configured rate."""
+
+
+def adapt_rate(lr, approx_kl, target_kl, max_lr):
+    """The next policy learning rate: lr / RATE_STEP when the last update's approx_kl was above
+    2 * target_kl, lr * RATE_STEP when below target_kl / 2, else lr; kept in
+    [RATE_FLOOR * max_lr, max_lr]. The rate lives in the optimizer's param_groups, so it is in
+    the checkpoint and a resume continues with it."""
+    if approx_kl > 2.0 * target_kl:
+        lr /= RATE_STEP
+    elif approx_kl < 0.5 * target_kl:
+        lr *= RATE_STEP
+    return min(max(lr, RATE_FLOOR * max_lr), max_lr)
+
+
 class PPO(Acting):
     """Separate Adam optimizers for policy and value (different learning rates, as in the
     paper); each minibatch takes one step of each."""
@@ -59,8 +77,8 @@ class PPO(Acting):
     def update(self, rollout, should_stop=None):
         """One PPO update on a Rollout: GAE, then `epochs` passes of shuffled minibatches.
 
-        Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac;
-        or None when should_stop() turned true between minibatches (the networks are then
+        Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac,
+        and policy_lr (the rate the next update uses: config.target_kl adapts it); or None when should_stop() turned true between minibatches (the networks are then
         part-updated: the caller must not save them, but reload its last checkpoint).
         """
         cfg = self.config
@@ -93,7 +111,13 @@ class PPO(Acting):
                 sums["approx_kl"] += info["approx_kl"]
                 sums["clip_frac"] += info["clip_frac"]
                 steps += 1
-        return {k: v / steps for k, v in sums.items()}
+        stats = {k: v / steps for k, v in sums.items()}
+        if cfg.target_kl is not None:
+            lr = adapt_rate(self.opt_policy.param_groups[0]["lr"], stats["approx_kl"], cfg.target_kl, cfg.policy_lr)
+            for group in self.opt_policy.param_groups:
+                group["lr"] = lr
+        stats["policy_lr"] = self.opt_policy.param_groups[0]["lr"]
+        return stats
 
     def _step(self, opt, net, loss):
         opt.zero_grad(set_to_none=True)
