@@ -33,6 +33,11 @@ IMITATION_ENV_DEFAULTS = {"max_tracking_error_m": 0.3}
 near the motion. Measured on 05_06 at equal samples (bench/bench_quality.py, seeds 0 and 1):
 49 frames tracked from frame 0 at 200 k samples against 30 and 29 without it (at 300 k: 70
 and 51 against 57 and 61, noisy). Saved jobs keep what they trained with."""
+NEW_JOB_ENV_DEFAULTS = {"canonical_tilt": True}
+"""New imitation jobs observe the root's tilt with one sign (EnvConfig.canonical_tilt; saved
+jobs without the key were trained without it). Side by side, 5 min, one core each, seed 0:
+05_06 tracked 110 frames at 3 min against 74, and 114 at 131 / 66 mm at 5 min against 112
+at 149 / 94; 35_17 played whole at 5 min either way (81 / 38 mm, 46 % against 85 / 30, 47 %)."""
 IMITATION_PPO_DEFAULTS = {"log_std": -1.6}
 """Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target)
 instead of the paper's 0.1. With the tracking bound, against both old settings (300 k samples,
@@ -150,7 +155,7 @@ def resolve(raw, base_dir=None, saved=False):
     env = raw.get("env") or {}
     if not isinstance(env, dict):
         raise ConfigError("'env' must be an object of settings")
-    env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **env}, "env")
+    env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **({} if saved else NEW_JOB_ENV_DEFAULTS), **env}, "env")
     return Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
                units=raw.get("units", "auto"), fps=raw.get("fps"),
                humanoid=from_dict(HumanoidConfig, {**({} if saved else IMITATION_HUMANOID_DEFAULTS),

@@ -52,6 +52,22 @@ def test_the_bundled_synthesizer_is_self_contained_and_plays():
     assert run["qpos"].shape[0] == 31 and np.isfinite(run["qpos"]).all()
 
 
+def test_the_bundled_synthesizer_walks_two_minutes_without_a_fall_facing_every_way():
+    """Its falls came from an observation whose sign followed the way the character faced
+    (EnvConfig.canonical_tilt): it fell only facing away from the data's way. Now it walks
+    120 s on seed 0, sampled actions, at least a fifth of it facing more than 90 degrees away
+    (about 8 s on one core)."""
+    from core.kinematic.poses import ROOT_QUAT, heading
+    from core.synthesis.synthesize import load_synthesizer, synthesize
+
+    synth = load_synthesizer(MODEL / "control")
+    assert synth.job.env.canonical_tilt
+    run = synthesize(synth, 120.0, seed=0)
+    yaw = np.array([heading(q / np.linalg.norm(q)) for q in run["qpos"][:, ROOT_QUAT]])
+    assert run["falls"] == 0, f"fell at frames {run['restart_frames'].tolist()}"
+    assert (np.abs(np.angle(np.exp(1j * yaw))) > np.pi / 2).mean() > 0.2
+
+
 def test_packed_clips_synthesize_as_the_mocap_files(tmp_path):
     """The shipped clips.npz stands for the BVH takes: the same clips, humanoid and split,
     and a sampled 2 s synthesis from it lands its bodies where the BVH-built one does."""

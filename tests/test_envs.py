@@ -83,6 +83,25 @@ def test_layout_of_observations_and_actions(problem):
         assert env.substeps == 15
 
 
+def test_canonical_tilt_observes_one_sign_for_one_rotation(problem):
+    """q and -q are the same root orientation: with canonical_tilt the observation is the same
+    for both (its tilt quaternion has w >= 0); without it, the sign of the tilt follows q's."""
+    def observed_tilts(**kw):
+        env = make(problem, **kw)
+        env.reset(seed=1)
+        env.datas[1].qpos[:] = env.datas[0].qpos
+        env.datas[1].qpos[3:7] = -env.datas[0].qpos[3:7]  # env 1: env 0's state, the other sign
+        env.datas[1].qvel[:] = env.datas[0].qvel
+        for data in env.datas:
+            mujoco.mj_forward(env.model, data)
+        return env._observe(env._gather())
+    plain = observed_tilts()
+    assert np.allclose(plain[0, 1:5], -plain[1, 1:5]) and not np.allclose(plain[0, 1:5], plain[1, 1:5])
+    canonical = observed_tilts(canonical_tilt=True)  # (the envs' targets differ: their clip frames do)
+    assert np.allclose(canonical[0, :5], canonical[1, :5]) and (canonical[:, 1] >= 0).all()
+    assert np.allclose(np.abs(canonical[:, 1:5]), np.abs(plain[:, 1:5]))  # the same rotation
+
+
 def test_observed_target_sees_where_the_reference_is(problem):
     """observe_target: the next reference frame seen from the humanoid, so drift is visible."""
     env = make(problem, observe_target=True, num_envs=1)

@@ -24,14 +24,16 @@ def test_a_new_job_simulates_at_300_hz_with_10_steps_per_action_on_a_stiffer_flo
     assert env.model.opt.timestep == pytest.approx(1 / 300) and env.substeps == 10
     assert _floor_timeconst(env.model) == pytest.approx(0.007)
     assert env.model.geom_priority[env.model.geom("floor").id] == 1  # the floor's contact, not a mix
+    assert job.env.canonical_tilt
 
 
-def test_a_job_saved_before_the_floor_decided_keeps_its_mixed_contact(walk, tmp_path):
+def test_a_job_saved_before_the_floor_decided_keeps_its_mixed_contact_and_signed_tilt(walk, tmp_path):
     saved = resolve({"clip": walk}).to_dict()
     saved["humanoid"]["floor_timeconst_s"] = 0.01
-    del saved["humanoid"]["floor_decides_contact"]  # a setting its version did not have yet
+    del saved["humanoid"]["floor_decides_contact"], saved["env"]["canonical_tilt"]  # not in its version yet
     (tmp_path / "config.json").write_text(json.dumps(saved))
     job = read_config_file(str(tmp_path / "config.json"))
+    assert not job.env.canonical_tilt
     env = make_env(job, *build_problem(job)[1:], num_envs=1)
     assert _floor_timeconst(env.model) == pytest.approx(0.01) and env.model.geom_priority[env.model.geom("floor").id] == 0
 

@@ -142,6 +142,19 @@ def test_new_dual_jobs_drop_the_yaw_torque_and_saved_ones_keep_what_they_had(dua
     assert not resolve_dual(saved).env.implicit_yaw_torque
 
 
+def test_new_dual_jobs_observe_a_canonical_tilt_and_saved_ones_keep_what_they_had(dual_job, tmp_path):
+    from core.synthesis.job import load_dual_job, resolve_dual
+
+    saved = json.loads((dual_job / "config.json").read_text())
+    assert saved["env"]["canonical_tilt"] is True and load_dual_job(dual_job).env.canonical_tilt
+    del saved["env"]["canonical_tilt"]
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "config.json").write_text(json.dumps(saved))
+    assert not load_dual_job(old).env.canonical_tilt, "a job written before the setting was trained without it"
+    assert resolve_dual(saved).env.canonical_tilt
+
+
 def test_synthesize_refuses_a_directory_without_policy(tmp_path):
     proc = core("synthesize", tmp_path, "--seconds", 1, "--out", tmp_path / "x.npz")
     assert proc.returncode != 0 and "policy.pt" in proc.stderr and not (tmp_path / "x.npz").exists()

@@ -162,6 +162,15 @@ class EnvConfig:
     """Truncate episodes after this many policy steps (0: at the end of the clip)."""
     max_qacc: float = 1e6
     """An acceleration above this (or any NaN) counts as a simulation blow-up and ends the episode."""
+    canonical_tilt: bool = False
+    """Observe the root's tilt (its orientation relative to its heading) as the quaternion with
+    w >= 0. A quaternion and its negative are one rotation, and which of the two the observation
+    held depended on which way the character faced (the heading quaternion flips sign as the yaw
+    crosses 180 degrees) and on how far it had turned since it started: trained facing the
+    data's way, a policy met observations it had never seen when it faced the other way. The
+    shipped synthesizer fell 73 times in 5 x 600 s, every one of the falls facing more than 90
+    degrees from the data's way; with this, 0 (models/cmu_locomotion/README.md). New jobs set
+    it (core.training, core.synthesis.job); False is how saved jobs were trained."""
 
     def __post_init__(self):
         if self.residual_mode not in RESIDUAL_MODES:

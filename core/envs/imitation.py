@@ -347,6 +347,8 @@ class ImitationEnv:
         root_q = qpos[:, 3:7]
         head = heading_quat(root_q, self.heading_axis)
         dehead = quat_mul(quat_conj(head), root_q)
+        if self.config.canonical_tilt:  # one sign for one rotation (EnvConfig.canonical_tilt)
+            dehead = dehead * np.where(dehead[:, :1] < 0.0, -1.0, 1.0)
         lin = inverse_rotate(head, qvel[:, 0:3])
         return np.concatenate([qpos[:, 2:3], dehead, qpos[:, 7:], lin, qvel[:, 3:6], qvel[:, 6:], self._phase(),
                                self._target_obs(s, head)], axis=1)
