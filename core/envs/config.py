@@ -168,9 +168,10 @@ class EnvConfig:
     held depended on which way the character faced (the heading quaternion flips sign as the yaw
     crosses 180 degrees) and on how far it had turned since it started: trained facing the
     data's way, a policy met observations it had never seen when it faced the other way. The
-    shipped synthesizer fell 73 times in 5 x 600 s, every one of the falls facing more than 90
-    degrees from the data's way; with this, 0 (models/cmu_locomotion/README.md). New jobs set
-    it (core.training, core.synthesis.job); False is how saved jobs were trained."""
+    shipped synthesizer fell 134 times in 10 x 600 s, all but one of the falls (seeds 0-5)
+    facing more than 90 degrees from the data's way; the same weights with this: 0
+    (models/cmu_locomotion/README.md). New jobs set it (core.training, core.synthesis.job);
+    False is how saved jobs were trained."""
 
     def __post_init__(self):
         if self.residual_mode not in RESIDUAL_MODES:
