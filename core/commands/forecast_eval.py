@@ -28,6 +28,7 @@ def run(args):
     from ..kinematic.model_data import model_clips, model_humanoid
     from ..kinematic.models import load_forecaster
 
+    from ..jobs import policy_file
     from ..jobs.files import read_json
     from ..synthesis.forecast import dual_label, physics_forecaster
     from ..synthesis.job import load_dual_job
@@ -45,8 +46,8 @@ def run(args):
     physics = []
     for d in dual_dirs:
         forecast, job = physics_forecaster(d)
-        # the policy physics_forecaster plays: best.pt's record (best.json) when there is one
-        meta = read_json(os.path.join(d, "best.json"), None) or read_json(os.path.join(d, "policy.json"), {}) or {}
+        # the meta (best.json or policy.json) of the policy physics_forecaster plays
+        meta = read_json(policy_file(d)[0].with_suffix(".json"), {}) or {}
         physics.append((dual_label(job), forecast, {"job_dir": os.path.abspath(d),
                                                    "budget": f"{meta.get('iteration', '?')} it, {meta.get('samples', '?')} samples"}))
     first = models[0][1].meta

@@ -101,6 +101,10 @@ def _load_compatible(job_dir, cfg_hash, fingerprint):
     return saved, note
 
 
+WARM_POLICIES = ("last", "best")
+"""What a warm start takes from its job (init_policy): its last checkpoint's policy, or best.pt."""
+
+
 def _load_warm_start(init_from, policy="last"):
     """(meta, ppo state) to start from: the networks of job `init_from`'s last checkpoint; with
     policy "best", its best.pt's policy and normalizer in their place (and best's iteration and
@@ -117,9 +121,6 @@ def _load_warm_start(init_from, policy="last"):
         ppo_state = dict(ppo_state, **best.state_dict())
         meta = dict(meta, **{k: best.meta[k] for k in ("iteration", "samples") if k in best.meta})
     return meta, ppo_state
-
-
-WARM_POLICIES = ("last", "best")
 
 
 def _check_dims(init_from, meta, sampling):

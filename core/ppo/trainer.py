@@ -77,9 +77,10 @@ class PPO(Acting):
     def update(self, rollout, should_stop=None):
         """One PPO update on a Rollout: GAE, then `epochs` passes of shuffled minibatches.
 
-        Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac,
-        and policy_lr (the rate the next update uses: config.target_kl adapts it); or None when should_stop() turned true between minibatches (the networks are then
-        part-updated: the caller must not save them, but reload its last checkpoint).
+        Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac, and
+        policy_lr (the rate the next update uses: config.target_kl adapts it); or None when
+        should_stop() turned true between minibatches (the networks are then part-updated: the
+        caller must not save them, but reload its last checkpoint).
         """
         cfg = self.config
         adv, ret = gae(rollout.rewards, rollout.values, rollout.dones, rollout.truncated,

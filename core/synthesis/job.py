@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from ..config_util import ConfigError, from_dict
-from ..training import JobMethods
+from ..training import NEW_JOB_ENV_DEFAULTS, JobMethods
 from ..envs.config import EnvConfig, reward_config
 from ..jobs import Budget
 from ..ppo.config import ppo_config
@@ -76,7 +76,7 @@ def resolve_dual(raw, saved=False, job_dir=None):
     ppo.setdefault("seed", seed)
     env = dict(raw.get("env") or {})
     env.setdefault("implicit_yaw_torque", True if saved else DUAL_IMPLICIT_YAW_TORQUE)
-    env.setdefault("canonical_tilt", not saved)  # saved jobs without the key were trained without it
+    env = {**({} if saved else NEW_JOB_ENV_DEFAULTS), **env}
     env = from_dict(EnvConfig, env, "env")
     kinematic = raw["kinematic"] if job_dir else os.path.abspath(raw["kinematic"])
     job = DualJob(kinematic=kinematic, segments=int(raw.get("segments", 5)), env=env,
