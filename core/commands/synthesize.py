@@ -1,6 +1,9 @@
-"""`python -m core synthesize DIR --seconds S --seed N --out result.npz [--mean-action] [--json]`."""
+"""`python -m core synthesize DIR --seconds S --seed N --out result.npz [--mean-action] [--json]
+[--candidates K] [--speed M_S]`."""
 import json
 import os
+
+from ..synthesis.steering import DEFAULT_CANDIDATES
 
 
 def add_parser(subparsers):
@@ -14,23 +17,33 @@ def add_parser(subparsers):
     p.add_argument("--mean-action", action="store_true",
                    help="play the control policy's mean action (default: sample it, as in training: fewer falls)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--candidates", type=int, default=None, metavar="K",
+                   help="forecasts drawn per segment, the one nearest --speed played (default "
+                        f"{DEFAULT_CANDIDATES}; 1: the kinematic policy's single draw)")
+    p.add_argument("--speed", type=float, default=None, metavar="M_S",
+                   help="speed to steer toward, m/s (default: the training clips' median)")
 
 
 def run(args):
     from ..cli import CommandError
     from ..synthesis.gait_eval import run_figures
-    from ..synthesis.synthesize import save_result, synthesize
+    from ..synthesis.synthesize import load_synthesizer, save_result, synthesize
 
     if not os.path.exists(os.path.join(args.job_dir, "policy.pt")):
         raise CommandError(f"{args.job_dir}: no policy.pt (train it with python -m core train-dual)")
     if not args.seconds > 0:
         raise CommandError("--seconds must be positive")
+    if args.candidates is not None and args.candidates < 1:
+        raise CommandError(f"--candidates must be at least 1, got {args.candidates}")
+    if args.speed is not None and not args.speed >= 0:
+        raise CommandError(f"--speed must be a speed >= 0 m/s, got {args.speed}")
     import torch
 
     # One character's networks run on batches of one: more threads only wait on each other
     # (on a loaded 2-core machine a 5 s synthesis took 23 s with 2 torch threads, 0.4 s with 1).
     torch.set_num_threads(1)
-    run_ = synthesize(args.job_dir, args.seconds, args.seed, mean_action=args.mean_action)
+    synthesizer = load_synthesizer(args.job_dir, candidates=args.candidates, speed_m_s=args.speed)
+    run_ = synthesize(synthesizer, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
     figures = {**run_figures(run_), "seconds": args.seconds, "out": args.out}
     print(json.dumps(figures) if args.json else "\n".join(f"{k:16s} {v}" for k, v in figures.items()))

@@ -9,7 +9,9 @@ imitation env's (humanoid state, phase in the segment) plus the reference state:
 forecast frame's hinge angles relative to the current ones, its root height, and its root
 position relative to the humanoid's, in the heading frame; and the latent code z the
 segment's forecast was decoded from (Alg. 1: the state holds x_t, x-hat_t and z), so the
-policy knows which of the CVAE's futures it is tracking.
+policy knows which of the CVAE's futures it is tracking. Training draws one future per
+segment; synthesis may draw several and track the one nearest a speed (`steering`,
+core.synthesis.steering).
 """
 import mujoco
 import numpy as np
@@ -51,6 +53,8 @@ class DualEnv(ImitationEnv):
         self.z = np.zeros((n, forecaster.z_dim))
         self.forecast_seed = int(seed) * 1_000_003
         self._pending = []
+        self.steering = None
+        """core.synthesis.steering.SpeedSteering, or None: one draw per segment (training)."""
 
     # ---- episodes and segments -----------------------------------------------------------
     def _new_episode(self, i, in_place=False):
@@ -83,13 +87,16 @@ class DualEnv(ImitationEnv):
 
     def _forecast(self, envs):
         """New segments for `envs` from their (simulated) pasts, batched through the model."""
-        from ..kinematic.poses import features, root_start, to_qpos
+        from ..kinematic.poses import PoseLayout, features, root_start, to_qpos
 
         fps = self.clips.fps
         past = np.stack([features(self.history[i], fps) for i in envs]).astype(np.float32)
         self.forecast_seed += 1
-        feats, z = self.forecaster(past, 1, seed=self.forecast_seed, return_z=True)
-        feats, self.z[envs] = feats[0], z[0]  # (B, f, D), (B, z_dim)
+        draws = self.steering.candidates if self.steering else 1
+        feats, z = self.forecaster(past, draws, seed=self.forecast_seed, return_z=True)  # (K, B, f, D), (K, B, z_dim)
+        pick = self.steering.pick(feats, PoseLayout.for_nq(self.model.nq)) if draws > 1 else np.zeros(len(envs), int)
+        chosen = np.arange(len(envs))
+        feats, self.z[envs] = feats[pick, chosen], z[pick, chosen]  # (B, f, D), (B, z_dim)
         for b, i in enumerate(envs):
             xy, h = root_start(self.history[i, -1])
             q = to_qpos(feats[b], fps, xy, h)

@@ -11,7 +11,8 @@ monotonically: the bundled model's control policy fell 81 times over seeds 5-9 x
 5.75 M samples and 132 times at 7.77 M (session 9), so the job keeps best.pt, and synthesis
 plays it (core.synthesis.synthesize.load_synthesizer, through core.jobs.policy_file).
 
-The evaluation samples actions from the policy (its fixed std), as synthesis does by default,
+The evaluation samples actions from the policy (its fixed std) and steers the forecasts
+toward the data's speed (core.synthesis.steering), as synthesis does by default,
 with a fixed seed: every evaluation of a job sees the same forecasts' random streams, so two
 policies are compared on the same draws. Falls are counts of rare events: a 120 s play tells
 a policy that falls every 10 s from one that falls every 30 s, not finer.
@@ -64,9 +65,11 @@ def gait_quality_key(metrics):
 
 def gait_evaluator(job, problem, config):
     """policy (InferencePolicy) -> run_figures of `config.seconds` of synthesis with it."""
-    from .synthesize import Synthesizer, synthesize
+    from .synthesize import Synthesizer, steering_for, synthesize
+
+    steering = steering_for(problem)  # as synthesis plays it by default
 
     def evaluate(policy):
-        return run_figures(synthesize(Synthesizer(job, problem, policy), config.seconds, seed=config.seed))
+        return run_figures(synthesize(Synthesizer(job, problem, policy, steering), config.seconds, seed=config.seed))
 
     return evaluate

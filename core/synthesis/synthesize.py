@@ -35,16 +35,35 @@ class Synthesizer:
     job: object
     problem: object
     policy: object
+    steering: object = None
+    """core.synthesis.steering.SpeedSteering (which of several forecasts to play), or None:
+    the CVAE's single draw per segment."""
 
 
-def load_synthesizer(job_dir):
+def load_synthesizer(job_dir, candidates=None, speed_m_s=None):
     """The Synthesizer of a train-dual job folder (config.json, its kinematic job, and the
-    best policy it evaluated while training, best.pt, else its last, policy.pt)."""
+    best policy it evaluated while training, best.pt, else its last, policy.pt), steered
+    toward `speed_m_s` (None: the training clips' median speed) by choosing among
+    `candidates` forecasts per segment (None: steering.DEFAULT_CANDIDATES; 1: no steering)."""
     from ..jobs import load_policy, policy_file
     from .job import build_dual, load_dual_job
 
     job = load_dual_job(job_dir)
-    return Synthesizer(job, build_dual(job), load_policy(policy_file(job_dir)[0]))
+    problem = build_dual(job)
+    return Synthesizer(job, problem, load_policy(policy_file(job_dir)[0]),
+                       steering_for(problem, candidates, speed_m_s))
+
+
+def steering_for(problem, candidates=None, speed_m_s=None):
+    """The SpeedSteering of load_synthesizer's arguments (None when candidates is 1)."""
+    from .steering import DEFAULT_CANDIDATES, SpeedSteering
+
+    candidates = DEFAULT_CANDIDATES if candidates is None else candidates
+    if candidates == 1:
+        return None
+    if speed_m_s is None:
+        return SpeedSteering.toward_data(problem, candidates)
+    return SpeedSteering(float(speed_m_s), candidates)
 
 
 ACTION_SEED_OFFSET = 104_729
@@ -63,6 +82,7 @@ def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
     env = make_dual_env(job, problem, num_envs=1, segments=0, seed=seed, num_threads=1, init_noise=0.0)
     policy.check_fits(env, "the synthesizer's control policy")
     env.auto_reset = False
+    env.steering = synthesizer.steering
     obs = env.reset(seed=seed)[0]
     rec = Recorder(env)
     rec.record()
