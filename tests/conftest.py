@@ -1,4 +1,5 @@
 """Shared test helpers: where the shared motion capture lives, the ballet problem."""
+import json
 import os
 import pathlib
 
@@ -27,6 +28,22 @@ def problem():
     clip = load(mocap("cmu/amc/05_06.amc"), asf=mocap("cmu/asf/08.asf"))
     hum = build(clip)
     return hum, make_reference(clip, hum)
+
+
+def pytest_sessionfinish(session):
+    """An xdist worker hands its fault rows to the controller (pytest_testnodedown)."""
+    import faults
+
+    if hasattr(session.config, "workeroutput"):
+        session.config.workeroutput["fault_rows"] = json.dumps(faults.ROWS)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """The controller gathers each xdist worker's fault rows (only called under xdist)."""
+    import faults
+
+    faults.merge(json.loads(getattr(node, "workeroutput", {}).get("fault_rows", "{}")))
 
 
 def pytest_terminal_summary(terminalreporter):

@@ -3,7 +3,8 @@
     record("SIGKILL of the worker", runs=20, survived=20, lost="0 iterations")
 
 conftest.py prints the table at the end of the session (pytest -q shows it after the
-summary line), so CI logs carry the figures the issue asks for. A test records only after
+summary line), so CI logs carry the figures the issue asks for. Under pytest-xdist each
+worker hands its rows to the controller at its end (conftest.py), which prints them all. A test records only after
 its checks passed; a failing check fails the test, so a row never claims a survival that
 did not happen.
 """
@@ -21,6 +22,15 @@ def record(fault, runs=1, survived=None, lost=None):
     row["survived"] += runs if survived is None else survived
     if lost and lost not in row["lost"]:
         row["lost"].append(lost)
+
+
+def merge(rows):
+    """Add rows recorded elsewhere (another pytest-xdist worker's ROWS) to this table."""
+    for fault, row in rows.items():
+        mine = ROWS.setdefault(fault, {"runs": 0, "survived": 0, "lost": []})
+        mine["runs"] += row["runs"]
+        mine["survived"] += row["survived"]
+        mine["lost"] += [note for note in row["lost"] if note not in mine["lost"]]
 
 
 def table():

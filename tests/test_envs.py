@@ -247,3 +247,29 @@ def test_residual_scale_defaults_to_body_weight_and_regularizer_uses_newtons(pro
     one_unit[0, 2] = 1.0
     # Regularized in units of 100 N whatever the action scale.
     assert env.residual.regularized(one_unit)[0, 2] == pytest.approx(env.residual.scale / 100.0)
+
+
+def test_a_residual_weight_ramp_charges_the_same_force_more_as_the_env_steps_on(problem):
+    hum, ref = problem
+    assert RewardConfig().residual_weight(10 ** 6) == RewardConfig().w_residual  # no ramp: constant
+    rc = reward_config("ballet", w_residual_end=0.45, residual_ramp_steps=100)
+    assert [rc.residual_weight(s) for s in (0, 50, 100, 10 ** 6)] == pytest.approx([0.15, 0.3, 0.45, 0.45])
+    push = np.zeros((2, 32 + 6))
+    push[:, 32 + 2] = 1.0  # the same upward residual force, one body weight, in both runs
+    out = {}
+    for steps in (0, 100):
+        env = ImitationEnv(hum, ref, EnvConfig(num_envs=2, num_threads=1, init_noise=0.0), rc, seed=0)
+        env.reset(seed=0)
+        env.steps_taken = steps
+        _, reward, _, info = env.step(push)
+        out[steps] = reward, info["imitation_reward"], info["terms"]["residual"]
+    # Same seed, same actions: the humanoids move alike and score alike without the residual term.
+    np.testing.assert_allclose(out[0][1], out[100][1])
+    imitation, residual = out[0][1], out[0][2]
+    assert (residual < 0.1).all() and (imitation > 0.5).all()
+    # total = (1.05 imitation + w residual) / (1.05 + w): the ballet weights sum to 1.05 without
+    # it; w is the weight after the step (the first step is step 1: 0.153)
+    for steps, w in ((0, 0.153), (100, 0.45)):
+        np.testing.assert_allclose(out[steps][0], (1.05 * imitation + w * residual) / (1.05 + w), rtol=1e-9)
+    with pytest.raises(ConfigError, match="w_residual_end"):
+        reward_config("ballet", w_residual_end=-1.0)

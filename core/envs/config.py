@@ -47,6 +47,20 @@ class RewardConfig:
     """exp(-k * squared heading (yaw) error, rad^2): 0.6 at 0.5 rad, 0.14 at 1 rad."""
     k_residual: float = 1.0
     """exp(-k * squared residual action (force in units of the scale, contact point in m))."""
+    w_residual_end: float | None = None
+    """Residual weight reached after `residual_ramp_steps` (None: w_residual throughout). A
+    ramp lets a policy learn the clip with the residual force's help first, then pushes it to
+    carry more of the motion on its own muscles."""
+    residual_ramp_steps: int = 40_000
+    """Environment steps (of one worker's batch of envs, as env.feedback_fade_steps) over which
+    the residual weight goes linearly from w_residual to w_residual_end."""
+
+    def residual_weight(self, steps_taken):
+        """The residual term's weight after `steps_taken` steps of the env (see w_residual_end)."""
+        if self.w_residual_end is None:
+            return self.w_residual
+        done = min(1.0, steps_taken / max(self.residual_ramp_steps, 1))
+        return self.w_residual + (self.w_residual_end - self.w_residual) * done
 
 
 REWARD_PRESETS = {

@@ -391,7 +391,7 @@ class ImitationEnv:
         imitation = R.combine(terms, weights)
         if self.config.residual_mode != "off":
             terms["residual"] = R.residual_term(self.residual.regularized(res_a), rc.k_residual)
-            total = R.combine(terms, {**weights, "residual": rc.w_residual})
+            total = R.combine(terms, {**weights, "residual": rc.residual_weight(self.steps_taken)})
         else:
             total = imitation
         return total, imitation, terms
