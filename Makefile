@@ -70,14 +70,19 @@ NO_TORCH_TESTS := tests/test_rotations.py tests/test_mocap_bvh.py tests/test_moc
 # they run on numpy 2 in test-numpy2, which has torch.
 NEEDS_TORCH := tests/test_humanoid.py::test_cli_writes_xml_that_plain_mujoco_loads \
   tests/test_humanoid.py::test_cli_refuses_a_hand_with_a_clear_message tests/test_envs.py::test_residual_dimensions_can_explore_wider
-RUN_BPY53 = RFC_BPY_PYTHON=$(BPY53) RFC_TRAIN_PYTHON=$(abspath $(PY)) $(PY) -m pytest -q $(BPY_TESTS)
+# The suite runs in TEST_WORKERS pytest-xdist processes, a file to each (module fixtures are
+# built once): most tests wait on the processes they start (Blender, workers, the CLI), so two
+# on a 2-core machine overlap the waits. TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= 2
+XDIST = $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+RUN_BPY53 = RFC_BPY_PYTHON=$(BPY53) RFC_TRAIN_PYTHON=$(abspath $(PY)) $(PY) -m pytest -q $(XDIST) $(BPY_TESTS)
 
 .PHONY: test-compat test-numpy2
 
 # The whole suite on .venv (bpy 5.0.1), then the bpy tests on the newest Blender (5.3.1) and
 # the torch-free engine tests on its Python 3.13 with numpy 2.
 test: $(STAMP) $(COMPAT_DIR)/bpy53/.installed
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q $(XDIST) tests
 	@echo "== bpy tests with bpy $(BPY_VERSION_53) (Python 3.13, numpy 2), training in $(PY)"
 	$(RUN_BPY53)
 	@echo "== engine tests without torch on Python 3.13, numpy 2"

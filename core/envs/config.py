@@ -50,7 +50,11 @@ class RewardConfig:
     w_residual_end: float | None = None
     """Residual weight reached after `residual_ramp_steps` (None: w_residual throughout). A
     ramp lets a policy learn the clip with the residual force's help first, then pushes it to
-    carry more of the motion on its own muscles."""
+    carry more of the motion on its own muscles. Not a default: 0.15 -> 0.45 over 20,000 steps,
+    10 minutes on one core, seed 0, side by side with the constant 0.15 (success or the frame
+    left at, world MPJPE, % of body weight): 90_05 60 mm, 12 % against 36 mm, 27 %; 35_17 70 mm,
+    39 % against 101 mm, 43 %; but 05_06 left the clip at frame 117 (125 mm, 13 %) where the
+    constant weight plays it whole (65 mm, 24 %)."""
     residual_ramp_steps: int = 40_000
     """Environment steps (of one worker's batch of envs, as env.feedback_fade_steps) over which
     the residual weight goes linearly from w_residual to w_residual_end."""
