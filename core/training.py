@@ -35,9 +35,10 @@ near the motion. Measured on 05_06 at equal samples (bench/bench_quality.py, see
 and 51 against 57 and 61, noisy). Saved jobs keep what they trained with."""
 NEW_JOB_ENV_DEFAULTS = {"canonical_tilt": True}
 """New jobs, imitation and dual (core.synthesis.job), observe the root's tilt with one sign
-(EnvConfig.canonical_tilt; saved jobs without the key were trained without it). Side by side, 5 min, one core each, seed 0:
-05_06 tracked 110 frames at 3 min against 74, and 114 at 131 / 66 mm at 5 min against 112
-at 149 / 94; 35_17 played whole at 5 min either way (81 / 38 mm, 46 % against 85 / 30, 47 %)."""
+(EnvConfig.canonical_tilt; saved jobs without the key were trained without it). Side by side,
+5 min, one core each, seed 0: 05_06 tracked 110 frames at 3 min against 74, and 114 at
+131 / 66 mm at 5 min against 112 at 149 / 94; 35_17 played whole at 5 min either way
+(81 / 38 mm, 46 % against 85 / 30, 47 %)."""
 IMITATION_PPO_DEFAULTS = {"log_std": -1.6}
 """Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target)
 instead of the paper's 0.1. With the tracking bound, against both old settings (300 k samples,

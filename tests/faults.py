@@ -4,9 +4,9 @@
 
 conftest.py prints the table at the end of the session (pytest -q shows it after the
 summary line), so CI logs carry the figures the issue asks for. Under pytest-xdist each
-worker hands its rows to the controller at its end (conftest.py), which prints them all. A test records only after
-its checks passed; a failing check fails the test, so a row never claims a survival that
-did not happen.
+worker hands its rows to the controller at its end (conftest.py), which prints them all. A
+test records only after its checks passed; a failing check fails the test, so a row never
+claims a survival that did not happen.
 """
 import collections
 
@@ -27,10 +27,9 @@ def record(fault, runs=1, survived=None, lost=None):
 def merge(rows):
     """Add rows recorded elsewhere (another pytest-xdist worker's ROWS) to this table."""
     for fault, row in rows.items():
-        mine = ROWS.setdefault(fault, {"runs": 0, "survived": 0, "lost": []})
-        mine["runs"] += row["runs"]
-        mine["survived"] += row["survived"]
-        mine["lost"] += [note for note in row["lost"] if note not in mine["lost"]]
+        record(fault, row["runs"], row["survived"])
+        for note in row["lost"]:
+            record(fault, 0, 0, note)
 
 
 def table():

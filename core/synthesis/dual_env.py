@@ -94,7 +94,7 @@ class DualEnv(ImitationEnv):
         self.forecast_seed += 1
         draws = self.steering.candidates if self.steering else 1
         feats, z = self.forecaster(past, draws, seed=self.forecast_seed, return_z=True)  # (K, B, f, D), (K, B, z_dim)
-        pick = self.steering.pick(feats, PoseLayout.for_nq(self.model.nq)) if draws > 1 else np.zeros(len(envs), int)
+        pick = self.steering.pick(feats, PoseLayout.for_nq(self.model.nq)) if self.steering else 0
         chosen = np.arange(len(envs))
         feats, self.z[envs] = feats[pick, chosen], z[pick, chosen]  # (B, f, D), (B, z_dim)
         for b, i in enumerate(envs):

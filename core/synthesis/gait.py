@@ -54,6 +54,11 @@ def stance(run):
     return h < floor + STANCE_HEIGHT_M
 
 
+def root_speeds(qpos, fps):
+    """qpos (F, nq) at `fps` Hz -> (F - 1,) horizontal root speed of each frame pair, m/s."""
+    return np.linalg.norm(np.diff(np.asarray(qpos)[:, :2], axis=0), axis=1) * fps
+
+
 def gait_figures(run):
     """{FIGURES} of a synthesis result (or a clip's `clip_run`).
 
@@ -66,7 +71,7 @@ def gait_figures(run):
     ok = moving_pairs(qpos.shape[0], run.get("restart_frames", ()))
     if not ok.any():
         return dict.fromkeys(FIGURES, 0.0)
-    speed = np.linalg.norm(np.diff(qpos[:, :2], axis=0), axis=1)[ok] * fps
+    speed = root_speeds(qpos, fps)[ok]
     # The twist about world z: well defined whatever the root frame's axes are (Bandai's x
     # points up the spine), as long as the body is not upside down.
     quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)

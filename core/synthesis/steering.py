@@ -31,9 +31,10 @@ def forecast_speeds(feats, layout):
 
 
 def clip_speeds(clips, indices):
-    """Mean horizontal root speed (m/s) of each of `clips` (ClipData, qpos at clips.fps) named by `indices`."""
-    return np.array([float(np.linalg.norm(np.diff(clips.qpos[i][:, :2], axis=0), axis=1).mean() * clips.fps)
-                     for i in indices])
+    """Mean horizontal root speed (m/s, gait's speed_m_s) of each of `clips` (ClipData) named by `indices`."""
+    from .gait import root_speeds
+
+    return np.array([float(root_speeds(clips.qpos[i], clips.fps).mean()) for i in indices])
 
 
 @dataclasses.dataclass(frozen=True)
