@@ -18,10 +18,49 @@ def test_pick_takes_the_forecast_nearest_the_target_speed():
     assert SpeedSteering(0.0).pick(feats, layout).tolist() == [0, 1]
 
 
-@pytest.mark.parametrize("speed, candidates, message", [
-    (float("nan"), 8, "finite"), (-1.0, 8, ">= 0"), (1.0, 0, "whole number >= 1"), (1.0, 2.5, "whole number")])
-def test_steering_refuses_a_meaningless_setting(speed, candidates, message):
+@pytest.mark.parametrize("speed, candidates, max_tempo, message", [
+    (float("nan"), 8, 1.3, "finite"), (-1.0, 8, 1.3, ">= 0"), (1.0, 0, 1.3, "whole number >= 1"),
+    (1.0, 2.5, 1.3, "whole number"), (1.0, 8, 0.9, "max_tempo must be a number from 1"),
+    (1.0, 8, float("inf"), "max_tempo"), (1.0, 8, 3.5, "from 1 to 3")])
+def test_steering_refuses_a_meaningless_setting(speed, candidates, max_tempo, message):
     from core.synthesis.steering import SpeedSteering
 
     with pytest.raises(ValueError, match=message):
-        SpeedSteering(speed, candidates)
+        SpeedSteering(speed, candidates, max_tempo)
+
+
+def test_tempo_speeds_up_a_slow_forecast_only_and_only_up_to_its_ceiling():
+    from core.kinematic.poses import PoseLayout
+    from core.synthesis.steering import SpeedSteering
+
+    layout = PoseLayout.for_nq(35)
+    feats = np.zeros((10, layout.dim))
+    feats[:, layout.vel.start] = 1.0  # walks forward at 1 m/s
+    assert SpeedSteering(1.2, max_tempo=1.3).tempo(feats, layout) == pytest.approx(1.2)
+    assert SpeedSteering(2.0, max_tempo=1.3).tempo(feats, layout) == pytest.approx(1.3)
+    assert SpeedSteering(0.8, max_tempo=1.3).tempo(feats, layout) == 1.0  # never slowed down
+    assert SpeedSteering(2.0, max_tempo=1.0).tempo(feats, layout) == 1.0
+    assert SpeedSteering(2.0).tempo(np.zeros((10, layout.dim)), layout) == 1.0  # standing still stays still
+
+
+def test_a_quickened_forecast_covers_the_same_path_in_less_time():
+    from core.kinematic.poses import PoseLayout, to_qpos
+    from core.synthesis.steering import quickened
+
+    layout = PoseLayout.for_nq(35)
+    f, fps = 12, 30.0
+    feats = np.zeros((f, layout.dim))
+    feats[:, layout.height] = 0.9
+    feats[:, layout.rot6] = [1, 0, 0, 0, 1, 0]  # upright
+    feats[:, layout.vel.start] = np.linspace(0.8, 1.4, f)  # speeding up, m/s
+    feats[:, layout.yaw_rate] = 0.3  # turning left, rad/s
+    feats[:, layout.hinges] = np.arange(f)[:, None] * 0.01  # every hinge ramps 0.01 rad a frame
+    fast = quickened(feats, 1.5, layout)
+    assert fast.shape == (8, layout.dim)  # floor(12 / 1.5)
+    # frame k of the fast one (1-based) is the forecast at k * 1.5 frames, i.e. index 1.5 k - 1
+    np.testing.assert_allclose(fast[:, layout.hinges][:, 0], (np.arange(1, 9) * 1.5 - 1) * 0.01)
+    np.testing.assert_allclose(fast[:, layout.yaw_rate], 0.45)
+    slow_q, fast_q = to_qpos(feats, fps, [0.0, 0.0], 0.0), to_qpos(fast, fps, [0.0, 0.0], 0.0)
+    np.testing.assert_allclose(fast_q[-1, :2], slow_q[-1, :2], atol=0.01)  # the same place, 8 frames not 12
+    np.testing.assert_allclose(fast_q[-1, 3:7], slow_q[-1, 3:7], atol=1e-6)  # facing the same way
+    np.testing.assert_array_equal(quickened(feats, 1.0, layout), feats)

@@ -208,11 +208,13 @@ def test_a_steered_segment_is_the_nearest_of_its_draws_and_carries_its_z(dual_jo
     problem = build_dual(job)
     data = float(np.median(clip_speeds(problem.clips, problem.train)))
     assert 0.3 < data < 3.0 and steering_for(problem) == SpeedSteering(data)  # the default: toward the data
-    assert steering_for(problem, candidates=1) is None and steering_for(problem, 4, 2.0) == SpeedSteering(2.0, 4)
+    assert steering_for(problem, 4, 2.0) == SpeedSteering(2.0, 4)
+    assert steering_for(problem, candidates=1, max_tempo=1) is None  # the paper's single draw
+    assert steering_for(problem, candidates=1) == SpeedSteering(data, 1)  # one draw, sped up when slow
     layout = PoseLayout.for_nq(problem.humanoid.model.nq)
     for target in (0.0, 5.0):  # slower and faster than anything: the slowest, then the fastest draw
         env = make_dual_env(job, problem, num_envs=3, segments=0, seed=4, num_threads=1, init_noise=0.0)
-        env.steering = SpeedSteering(target, 6)
+        env.steering = SpeedSteering(target, 6, max_tempo=1.0)
         env.reset(seed=4)
         past = np.stack([features(env.history[i], problem.clips.fps) for i in range(3)]).astype(np.float32)
         draws, zs = problem.forecaster(past, 6, seed=env.forecast_seed, return_z=True)
@@ -222,6 +224,32 @@ def test_a_steered_segment_is_the_nearest_of_its_draws_and_carries_its_z(dual_jo
         np.testing.assert_allclose(env.z, zs[chosen, np.arange(3)], atol=1e-6)
         played = np.linalg.norm(np.diff(env.seg["qpos"][:, 1:, :2], axis=1), axis=2).mean(axis=1) * env.config.policy_fps
         np.testing.assert_allclose(played, forecast_speeds(draws[chosen, np.arange(3)][:, 1:], layout), rtol=0.05)
+
+
+def test_a_slow_forecast_is_played_faster_in_a_shorter_segment_then_the_next_one_comes(dual_job):
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
+    from core.synthesis.steering import SpeedSteering
+
+    job = load_dual_job(dual_job)
+    problem = build_dual(job)
+    played = {}
+    for tempo in (1.0, 1.5):  # toward 5 m/s, faster than any draw: the fastest, then sped up 1.5 x
+        env = make_dual_env(job, problem, num_envs=2, segments=0, seed=4, num_threads=1, init_noise=0.0)
+        env.steering = SpeedSteering(5.0, 3, max_tempo=tempo)
+        env.reset(seed=4)
+        f = env.future
+        length = f if tempo == 1.0 else int(f / 1.5)
+        assert env.seg_len.tolist() == [length, length]
+        seg = env.seg["qpos"][:, :length + 1]
+        played[tempo] = np.linalg.norm(np.diff(seg[:, 1:, :2], axis=1), axis=2).mean(axis=1) * env.config.policy_fps
+        np.testing.assert_array_equal(env.seg["qpos"][:, length + 1:], np.repeat(seg[:, -1:], f - length, axis=1))
+        first = env.seg["qpos"].copy()
+        for step in range(1, length + 2):  # the steps' bookkeeping (the tiny policy may fall)
+            env._advance()
+            np.testing.assert_allclose(env._phase()[:, 0], min(step, length) / length)
+        env._end_of_step(np.zeros(2, dtype=bool))  # the segment is played: the next forecast
+        assert env.k.tolist() == [0, 0] and not np.allclose(env.seg["qpos"], first)
+    np.testing.assert_allclose(played[1.5], played[1.0] * 1.5, rtol=0.08)
 
 
 def test_synthesize_cli_steers_or_plays_one_draw_and_refuses_bad_values(dual_job, tmp_path):
@@ -234,7 +262,8 @@ def test_synthesize_cli_steers_or_plays_one_draw_and_refuses_bad_values(dual_job
             runs[name] = z["qpos"].copy()
     assert not np.allclose(runs["steered"], runs["one_draw"]) and not np.allclose(runs["steered"], runs["slow"])
     for flags, message in ((["--candidates", "0"], "--candidates must be at least 1"),
-                           (["--speed", "-2"], "--speed must be a speed >= 0")):
+                           (["--speed", "-2"], "--speed must be a speed >= 0"),
+                           (["--max-tempo", "0.5"], "--max-tempo must be from 1 to 3")):
         out = tmp_path / "bad.npz"
         proc = core("synthesize", dual_job, "--seconds", 1, "--out", out, *flags)
         assert proc.returncode != 0 and message in proc.stderr and not out.exists(), proc.stderr

@@ -1,9 +1,9 @@
 """`python -m core synthesize DIR --seconds S --seed N --out result.npz [--mean-action] [--json]
-[--candidates K] [--speed M_S]`."""
+[--candidates K] [--speed M_S] [--max-tempo T]`."""
 import json
 import os
 
-from ..synthesis.steering import DEFAULT_CANDIDATES
+from ..synthesis.steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, MAX_TEMPO_LIMIT
 
 
 def add_parser(subparsers):
@@ -20,6 +20,9 @@ def add_parser(subparsers):
     p.add_argument("--candidates", type=int, default=None, metavar="K",
                    help="forecasts drawn per segment, the one nearest --speed played (default "
                         f"{DEFAULT_CANDIDATES}; 1: the kinematic policy's single draw)")
+    p.add_argument("--max-tempo", type=float, default=None, metavar="T",
+                   help="play a chosen forecast slower than --speed up to T times as fast (default "
+                        f"{DEFAULT_MAX_TEMPO:g}; 1: as drawn; with --candidates 1, the paper's synthesis)")
     p.add_argument("--speed", type=float, default=None, metavar="M_S",
                    help="speed to steer toward, m/s (default: the training clips' median)")
 
@@ -37,12 +40,15 @@ def run(args):
         raise CommandError(f"--candidates must be at least 1, got {args.candidates}")
     if args.speed is not None and not args.speed >= 0:
         raise CommandError(f"--speed must be a speed >= 0 m/s, got {args.speed}")
+    if args.max_tempo is not None and not 1 <= args.max_tempo <= MAX_TEMPO_LIMIT:
+        raise CommandError(f"--max-tempo must be from 1 to {MAX_TEMPO_LIMIT:g}, got {args.max_tempo}")
     import torch
 
     # One character's networks run on batches of one: more threads only wait on each other
     # (on a loaded 2-core machine a 5 s synthesis took 23 s with 2 torch threads, 0.4 s with 1).
     torch.set_num_threads(1)
-    synthesizer = load_synthesizer(args.job_dir, candidates=args.candidates, speed_m_s=args.speed)
+    synthesizer = load_synthesizer(args.job_dir, candidates=args.candidates, speed_m_s=args.speed,
+                                   max_tempo=args.max_tempo)
     run_ = synthesize(synthesizer, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
     figures = {**run_figures(run_), "seconds": args.seconds, "out": args.out}

@@ -10,8 +10,8 @@ forecast frame's hinge angles relative to the current ones, its root height, and
 position relative to the humanoid's, in the heading frame; and the latent code z the
 segment's forecast was decoded from (Alg. 1: the state holds x_t, x-hat_t and z), so the
 policy knows which of the CVAE's futures it is tracking. Training draws one future per
-segment; synthesis may draw several and track the one nearest a speed (`steering`,
-core.synthesis.steering).
+segment; synthesis may draw several, track the one nearest a speed, and play it faster when
+it is slower than that, in a segment of fewer frames (`steering`, core.synthesis.steering).
 """
 import mujoco
 import numpy as np
@@ -19,6 +19,7 @@ import numpy as np
 from ..envs.imitation import ImitationEnv, tracking_arrays, tracking_obs
 from ..kinematic.poses import moved_to, root_start
 from .segments import reference_from_qpos
+from .steering import quickened
 
 
 class DualEnv(ImitationEnv):
@@ -48,6 +49,7 @@ class DualEnv(ImitationEnv):
         self.history = np.zeros((n, self.past, self.model.nq))
         self.seg = {}
         self.k = np.zeros(n, dtype=int)
+        self.seg_len = np.full(n, self.future)  # frames of each env's segment (fewer when played faster)
         self.seg_count = np.zeros(n, dtype=int)
         self.scratch = mujoco.MjData(self.model)
         self.z = np.zeros((n, forecaster.z_dim))
@@ -94,17 +96,27 @@ class DualEnv(ImitationEnv):
         self.forecast_seed += 1
         draws = self.steering.candidates if self.steering else 1
         feats, z = self.forecaster(past, draws, seed=self.forecast_seed, return_z=True)  # (K, B, f, D), (K, B, z_dim)
-        pick = self.steering.pick(feats, PoseLayout.for_nq(self.model.nq)) if self.steering else 0
+        layout = PoseLayout.for_nq(self.model.nq)
+        pick = self.steering.pick(feats, layout) if self.steering else 0
         chosen = np.arange(len(envs))
         feats, self.z[envs] = feats[pick, chosen], z[pick, chosen]  # (B, f, D), (B, z_dim)
         for b, i in enumerate(envs):
             xy, h = root_start(self.history[i, -1])
-            q = to_qpos(feats[b], fps, xy, h)
+            seg_feats = feats[b]
+            if self.steering:
+                tempo = self.steering.tempo(seg_feats, layout)
+                if tempo > 1.0:
+                    seg_feats = quickened(seg_feats, tempo, layout)
+            q = to_qpos(seg_feats, fps, xy, h)
+            self.seg_len[i] = q.shape[0]
             seg_q = np.concatenate([self.datas[i].qpos[None].copy(), q], axis=0)
             seg_q[1:, 2] += self.lift
             arrays = tracking_arrays(reference_from_qpos(self.humanoid, seg_q, fps, self.scratch), self.parents,
                                      self.heading_axis)
             for key, value in arrays.items():
+                pad = self.future + 1 - value.shape[0]  # a quickened segment: its last frame repeated
+                if pad:
+                    value = np.concatenate([value, np.repeat(value[-1:], pad, axis=0)], axis=0)
                 if key not in self.seg:
                     self.seg[key] = np.zeros((self.num_envs,) + value.shape)
                 self.seg[key][i] = value
@@ -116,10 +128,10 @@ class DualEnv(ImitationEnv):
         return {key: value[idx] for key, value in self.seg.items()}
 
     def _ref_next_qpos(self):
-        return self.seg["qpos"][np.arange(self.num_envs), np.minimum(self.k + 1, self.future)]
+        return self.seg["qpos"][np.arange(self.num_envs), np.minimum(self.k + 1, self.seg_len)]
 
     def _advance(self):
-        self.k = np.minimum(self.k + 1, self.future)
+        self.k = np.minimum(self.k + 1, self.seg_len)
         now = np.array([d.qpos for d in self.datas])
         now[:, 2] -= self.lift
         self.history = np.concatenate([self.history[:, 1:], now[:, None]], axis=1)
@@ -127,7 +139,7 @@ class DualEnv(ImitationEnv):
     def _episode_end(self):
         if self.segments <= 0:
             return np.zeros(self.num_envs, dtype=bool)
-        return (self.k >= self.future) & (self.seg_count >= self.segments - 1)
+        return (self.k >= self.seg_len) & (self.seg_count >= self.segments - 1)
 
     def _fall_height(self):
         return self.fall_z
@@ -140,13 +152,13 @@ class DualEnv(ImitationEnv):
         return self.flight_z
 
     def _end_of_step(self, done):
-        due = np.flatnonzero((self.k >= self.future) & ~done)
+        due = np.flatnonzero((self.k >= self.seg_len) & ~done)
         if due.size:
             self.seg_count[due] += 1
             self._forecast(list(due))
 
     def _phase(self):
-        return (self.k / self.future)[:, None]
+        return (self.k / self.seg_len)[:, None]
 
     def _observe(self, s):
         if self._pending:

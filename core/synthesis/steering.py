@@ -1,21 +1,28 @@
-"""Steering a synthesis toward a walking speed by choosing among the kinematic policy's futures.
+"""Steering a synthesis toward a walking speed: which of the kinematic policy's futures to
+play, and how fast.
 
-    steer = SpeedSteering.toward_data(problem)          # the training clips' median speed
+    steer = SpeedSteering(data_speed(problem))          # the training clips' median speed
     pick = steer.pick(feats, layout)                    # (K, B, f, D) forecasts -> (B,) index
+    tempo = steer.tempo(feats[pick[b], b], layout)      # 1 .. max_tempo
+    played = quickened(chosen, tempo, layout)           # (floor(f / tempo), D)
 
 At every segment the CVAE draws `candidates` futures from the simulated past (samples of its
 prior, as it would draw one), and the character tracks the one whose mean root speed is
-nearest the target. Nothing is retrained: every forecast is still one the model could have
-made from that past, and the control policy tracks it as it learned to.
+nearest the target. If that one is still slower than the target, it is played up to
+`max_tempo` times as fast: the same poses and path in less time, so the segment is shorter
+and the next forecast starts sooner. Nothing is retrained.
 
 Why: in closed loop the character walks slower than the data. The CVAE on its own forecasts
 (kinematic only, 8 characters x 60 segments) walks at 1.09 m/s, near the walks' 1.12; fed the
 simulated past it forecasts 0.95 and the humanoid tracks that at 0.93 (bundled model, seed 0,
 600 s). The simulated steps are a little shorter than the forecast's, and the model
 continues the gait it is shown. The draws of one past differ little in speed (the past
-decides it), so the choice moves the walk by a few per cent, not more: measured on seed 0
-x 600 s, 0.930 m/s with one draw, 0.961 with 4, 0.970 with 16 (and 0.969 with 8 draws
-aiming at 1.5 m/s). It is a nudge toward the data, not a speed control.
+decides it), so the choice alone moves the walk by a few per cent: seed 0 x 600 s, 0.930 m/s
+with one draw, 0.961 with 4, 0.969 with 8, 0.970 with 16. Playing the chosen future faster
+closes the loop: the simulated past is then as fast as the data's, and the CVAE continues
+that. 8 draws with a tempo of at most 1.15 / 1.3 / 1.5: 1.079 / 1.105 / 1.105 m/s (seed 0;
+seed 3: 0.923 at 1.0, 1.044 / 1.100 / 1.104), 0 falls, residual force +1 %, skating 0.37 ->
+0.39 m/s. Above 1.3 nothing more is gained: the control policy does not keep up.
 """
 import dataclasses
 
@@ -23,6 +30,10 @@ import numpy as np
 
 DEFAULT_CANDIDATES = 8
 """Futures drawn per segment. The CVAE's forward pass is a small part of a step's cost."""
+DEFAULT_MAX_TEMPO = 1.3
+"""The most a chosen future is sped up by (module docstring: faster gains nothing)."""
+MAX_TEMPO_LIMIT = 3.0
+"""The setting's bound: at 3 a forecast of 2 s plays in 0.67 s, a motion the CVAE did not make."""
 
 
 def forecast_speeds(feats, layout):
@@ -37,26 +48,56 @@ def clip_speeds(clips, indices):
     return np.array([float(root_speeds(clips.qpos[i], clips.fps).mean()) for i in indices])
 
 
+def quickened(feats, tempo, layout):
+    """The forecast played `tempo` (>= 1) times as fast: feats (f, D) -> (L, D), L = floor(f / tempo).
+
+    Frame k (1-based, at k / fps s after the segment's start) is the forecast's pose at
+    k * tempo frames (linear interpolation between frames; rot6 is re-orthonormalised where
+    it is decoded), and its root velocity (m/s) and yaw rate (rad/s) are multiplied by tempo,
+    so `to_qpos` integrates about the same path, covered in 1 / tempo of the time."""
+    feats = np.asarray(feats, float)
+    f = feats.shape[0]
+    n = max(1, int(np.floor(f / tempo + 1e-9)))
+    at = np.clip(np.arange(1, n + 1) * tempo - 1.0, 0.0, f - 1.0)  # original frame index of each new frame
+    lo = np.floor(at).astype(int)
+    hi = np.minimum(lo + 1, f - 1)
+    w = (at - lo)[:, None]
+    out = feats[lo] * (1.0 - w) + feats[hi] * w
+    out[:, layout.vel] *= tempo
+    out[:, layout.yaw_rate] *= tempo
+    return out
+
+
+def data_speed(problem):
+    """The median of the training clips' mean speeds, m/s (the bundled set: its walks, 32 of
+    41 clips, so a walking pace: 1.20 m/s)."""
+    return float(np.median(clip_speeds(problem.clips, problem.train)))
+
+
 @dataclasses.dataclass(frozen=True)
 class SpeedSteering:
-    """Choose, of `candidates` forecasts per segment, the one nearest `speed_m_s`.
-    candidates 1 plays the CVAE's single draw (no steering)."""
+    """Choose, of `candidates` forecasts per segment, the one nearest `speed_m_s`, and play it
+    up to `max_tempo` times as fast while it is slower than that (1: as drawn)."""
 
     speed_m_s: float
     candidates: int = DEFAULT_CANDIDATES
+    max_tempo: float = DEFAULT_MAX_TEMPO
 
     def __post_init__(self):
         if not (np.isfinite(self.speed_m_s) and self.speed_m_s >= 0):
             raise ValueError(f"steering speed must be a finite number >= 0 m/s, got {self.speed_m_s!r}")
         if int(self.candidates) != self.candidates or self.candidates < 1:
             raise ValueError(f"steering candidates must be a whole number >= 1, got {self.candidates!r}")
-
-    @classmethod
-    def toward_data(cls, problem, candidates=DEFAULT_CANDIDATES):
-        """Toward the median of the training clips' mean speeds (the bundled set: its walks,
-        32 of 41 clips, so a walking pace)."""
-        return cls(float(np.median(clip_speeds(problem.clips, problem.train))), candidates)
+        if not (np.isfinite(self.max_tempo) and 1.0 <= self.max_tempo <= MAX_TEMPO_LIMIT):
+            raise ValueError(f"steering max_tempo must be a number from 1 to {MAX_TEMPO_LIMIT:g}, got {self.max_tempo!r}")
 
     def pick(self, feats, layout):
         """feats (K, B, f, D) -> (B,) index of the forecast to play for each character."""
         return np.abs(forecast_speeds(feats, layout) - self.speed_m_s).argmin(axis=0)
+
+    def tempo(self, feats, layout):
+        """feats (f, D), the chosen forecast -> the factor (1 .. max_tempo) to play it faster by."""
+        speed = float(forecast_speeds(feats, layout))
+        if self.max_tempo <= 1.0 or speed <= 1e-6:  # a character standing still is not sped up
+            return 1.0
+        return float(np.clip(self.speed_m_s / speed, 1.0, self.max_tempo))

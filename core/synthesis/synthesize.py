@@ -40,30 +40,32 @@ class Synthesizer:
     the CVAE's single draw per segment."""
 
 
-def load_synthesizer(job_dir, candidates=None, speed_m_s=None):
+def load_synthesizer(job_dir, candidates=None, speed_m_s=None, max_tempo=None):
     """The Synthesizer of a train-dual job folder (config.json, its kinematic job, and the
     best policy it evaluated while training, best.pt, else its last, policy.pt), steered
     toward `speed_m_s` (None: the training clips' median speed) by choosing among
-    `candidates` forecasts per segment (None: steering.DEFAULT_CANDIDATES; 1: no steering)."""
+    `candidates` forecasts per segment (None: steering.DEFAULT_CANDIDATES) and playing the
+    chosen one up to `max_tempo` times as fast (None: steering.DEFAULT_MAX_TEMPO);
+    candidates 1 and max_tempo 1: no steering, the paper's single draw."""
     from ..jobs import load_policy, policy_file
     from .job import build_dual, load_dual_job
 
     job = load_dual_job(job_dir)
     problem = build_dual(job)
     return Synthesizer(job, problem, load_policy(policy_file(job_dir)[0]),
-                       steering_for(problem, candidates, speed_m_s))
+                       steering_for(problem, candidates, speed_m_s, max_tempo))
 
 
-def steering_for(problem, candidates=None, speed_m_s=None):
-    """The SpeedSteering of load_synthesizer's arguments (None when candidates is 1)."""
-    from .steering import DEFAULT_CANDIDATES, SpeedSteering
+def steering_for(problem, candidates=None, speed_m_s=None, max_tempo=None):
+    """The SpeedSteering of load_synthesizer's arguments (None for one draw played as drawn)."""
+    from .steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, SpeedSteering, data_speed
 
     candidates = DEFAULT_CANDIDATES if candidates is None else candidates
-    if candidates == 1:
+    max_tempo = DEFAULT_MAX_TEMPO if max_tempo is None else max_tempo
+    if candidates == 1 and max_tempo == 1:
         return None
-    if speed_m_s is None:
-        return SpeedSteering.toward_data(problem, candidates)
-    return SpeedSteering(float(speed_m_s), candidates)
+    speed = data_speed(problem) if speed_m_s is None else float(speed_m_s)
+    return SpeedSteering(speed, candidates, float(max_tempo))
 
 
 ACTION_SEED_OFFSET = 104_729
