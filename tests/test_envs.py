@@ -273,3 +273,11 @@ def test_a_residual_weight_ramp_charges_the_same_force_more_as_the_env_steps_on(
         np.testing.assert_allclose(out[steps][0], (1.05 * imitation + w * residual) / (1.05 + w), rtol=1e-9)
     with pytest.raises(ConfigError, match="w_residual_end"):
         reward_config("ballet", w_residual_end=-1.0)
+    # The learner's curriculum (core.jobs.curriculum) sets the weight instead: 0.45 from step 0.
+    env = ImitationEnv(hum, ref, EnvConfig(num_envs=2, num_threads=1, init_noise=0.0), rc, seed=0)
+    env.reset(seed=0)
+    env.set_controls(residual_weight=0.45)
+    _, reward, _, _ = env.step(push)
+    np.testing.assert_allclose(reward, out[100][0], rtol=1e-9)
+    env.set_controls(residual_weight=None)  # back to the config's ramp
+    assert env.residual_weight_set is None

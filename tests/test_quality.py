@@ -147,9 +147,9 @@ def test_feedback_base_holds_the_body_on_the_clip_and_fades(problem):
 
 
 # ---- evaluations while training -------------------------------------------------------
-def _fake_metrics(success, frames, mpjpe):
+def _fake_metrics(success, frames, mpjpe, residual=0.0):
     return {"success": success, "frames_tracked": frames, "frames": frames, "mpjpe_mm": mpjpe,
-            "residual_force_body_weight_ratio": 0.0}
+            "residual_force_body_weight_ratio": residual}
 
 
 def test_evaluations_keep_the_best_policy_and_resume_cleanly(tmp_path):
@@ -204,3 +204,60 @@ def test_adaptive_starts_come_before_where_episodes_fail(problem):
     plain.t[:] = 100
     plain._count_failures(np.array([True, True]))
     assert plain.failures.sum() == 0
+
+
+# ---- the residual curriculum ------------------------------------------------------------
+class _ControlledPointMass(PointMassEnv):
+    """The toy env, noting the residual weight the learner sets before each iteration's sampling."""
+    seen = []
+
+    def set_controls(self, residual_weight=None):
+        self.seen.append(residual_weight)
+
+
+def test_the_residual_weight_rises_while_the_clip_plays_on_too_much_force_falls_otherwise_and_resumes(tmp_path):
+    from core.jobs.curriculum import ResidualCurriculum
+
+    # played whole on 30 % of body weight, twice; a fall; 30 % again; played whole on 10 %; a fall
+    script = iter([_fake_metrics(True, 50, 80, 0.3), _fake_metrics(True, 50, 70, 0.3), _fake_metrics(False, 20, 200),
+                   _fake_metrics(True, 50, 75, 0.3), _fake_metrics(True, 50, 90, 0.1), _fake_metrics(False, 30, 160)])
+    cfg = ppo_config("fast", **TOY_PPO)
+
+    def curriculum():
+        return ResidualCurriculum(low=0.15, high=0.3, step=0.1, target=0.15)
+
+    _ControlledPointMass.seen = []
+    run_training(_ControlledPointMass, cfg, Budget(iterations=4), tmp_path, evaluate=lambda policy: next(script),
+                 eval_interval_s=1e-9, curriculum=curriculum())
+    # iteration 1 samples at the start; then +0.1, +0.1 (capped at 0.3), the fall -0.1
+    assert _ControlledPointMass.seen == pytest.approx([0.15, 0.25, 0.3, 0.2])
+    assert [e["residual_weight"] for e in read_evals(tmp_path)] == pytest.approx([0.15, 0.25, 0.3, 0.2])
+    _ControlledPointMass.seen = []
+    resumed = curriculum()
+    run_training(_ControlledPointMass, cfg, Budget(iterations=6), tmp_path, resume=True,
+                 evaluate=lambda policy: next(script), eval_interval_s=1e-9, curriculum=resumed)
+    # the resume replays evals.jsonl (the 4th evaluation leaned on 30 %: 0.3); then 10 %, under
+    # the target, brings it down, and so does the fall, never below the reward's own weight
+    assert _ControlledPointMass.seen == pytest.approx([0.3, 0.2])
+    assert resumed.weight == pytest.approx(0.15)
+    with pytest.raises(ValueError, match="needs `evaluate`"):
+        run_training(_ControlledPointMass, cfg, Budget(iterations=1), tmp_path / "b", curriculum=curriculum())
+
+
+def test_a_residual_curriculum_is_a_reward_setting_that_needs_evaluations(tmp_path):
+    from core.config_util import ConfigError
+    from core.envs.config import reward_config
+    from core.jobs.curriculum import ResidualCurriculum
+    from core.training import resolve
+
+    assert ResidualCurriculum.of_reward(reward_config("ballet")) is None
+    assert ResidualCurriculum.of_reward(reward_config("ballet", w_residual_max=0.45, residual_step=0.1)) == \
+        ResidualCurriculum(low=0.15, high=0.45, step=0.1, target=0.15, weight=0.15)
+    for settings, message in (({"w_residual_max": 0.1}, "must be at least reward.w_residual"),
+                              ({"w_residual_max": 0.4, "w_residual_end": 0.3}, "set one"),
+                              ({"w_residual_max": 0.4, "residual_step": 0.0}, "residual_step must be > 0"),
+                              ({"w_residual_max": 0.4, "residual_target": 15.0}, "fraction of body weight")):
+        with pytest.raises(ConfigError, match=message):
+            reward_config("ballet", **settings)
+    with pytest.raises(ConfigError, match="needs evaluation.interval_s > 0"):
+        resolve({"clip": "x.bvh", "reward": {"w_residual_max": 0.4}, "evaluation": {"interval_s": 0}})

@@ -107,6 +107,7 @@ def run(args):
 def _train(args, job, hum, ref, repairs):
     """Write the job's files and train (the job is locked, see run)."""
     from ..jobs import run_training
+    from ..jobs.curriculum import ResidualCurriculum
     from ..training import env_shards, job_evaluator
 
     write_job_files(args.job_dir, job, hum, ref, repairs)
@@ -128,7 +129,8 @@ def _train(args, job, hum, ref, repairs):
                           job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
                           init_from=args.init_from, init_policy=args.init_policy,
                           evaluate=job_evaluator(job, hum, ref),
-                          eval_interval_s=job.evaluation.interval_s)
+                          eval_interval_s=job.evaluation.interval_s,
+                          curriculum=ResidualCurriculum.of_reward(job.reward))
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0

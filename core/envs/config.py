@@ -59,6 +59,30 @@ class RewardConfig:
     """Environment steps (of one worker's batch of envs, as env.feedback_fade_steps) over which
     the residual weight goes linearly from w_residual to w_residual_end."""
 
+    w_residual_max: float | None = None
+    """Highest weight of an evaluation-driven curriculum (None: off; core.jobs.curriculum):
+    from w_residual, each evaluation that plays the clip whole raises the weight by
+    `residual_step`, each that falls lowers it by as much. Needs the job's evaluations."""
+    residual_step: float = 0.05
+    """How far one evaluation moves the curriculum's weight."""
+    residual_target: float = 0.15
+    """The curriculum raises the weight only while the residual force carries more than this
+    fraction of body weight (issue 13's 15 %); at or under it the weight comes back down."""
+
+    def __post_init__(self):
+        if self.w_residual_max is not None:
+            if self.w_residual_end is not None:
+                raise ConfigError("reward.w_residual_max and reward.w_residual_end are two ways to move the "
+                                  "residual weight: set one")
+            if not self.w_residual <= self.w_residual_max:
+                raise ConfigError(f"reward.w_residual_max ({self.w_residual_max}) must be at least "
+                                  f"reward.w_residual ({self.w_residual})")
+            if not self.residual_step > 0:
+                raise ConfigError(f"reward.residual_step must be > 0, got {self.residual_step}")
+            if not 0 <= self.residual_target <= 1:
+                raise ConfigError(f"reward.residual_target is a fraction of body weight (0 to 1), got "
+                                  f"{self.residual_target}")
+
     def residual_weight(self, steps_taken):
         """The residual term's weight after `steps_taken` steps of the env (see w_residual_end)."""
         if self.w_residual_end is None:

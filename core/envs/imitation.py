@@ -87,9 +87,12 @@ class ImitationEnv:
         self.chunks = np.array_split(np.arange(self.num_envs), min(cfg.num_threads, self.num_envs))
         self.unstable_total = 0
         self.steps_taken = 0
+        """Policy steps taken by each env since training began (the feedback base fades with it)."""
         self.failures = np.zeros(reference.frames)
         """(F,) recent failures per frame of the clip (config.adaptive_start)."""
-        """Policy steps taken by each env since training began (the feedback base fades with it)."""
+        self.residual_weight_set = None
+        """The residual term's weight as the learner's curriculum sets it (set_controls), or
+        None: the reward config's (reward.residual_weight)."""
         self.auto_reset = True
         """Reset finished episodes inside step() (off for evaluation, which stops at the end)."""
 
@@ -206,6 +209,11 @@ class ImitationEnv:
         d.qpos[2] -= low
         mujoco.mj_forward(self.model, d)
         return -low
+
+    def set_controls(self, residual_weight=None):
+        """Settings the learner moves while it trains (core.jobs.curriculum), sent with the
+        policy's weights each iteration: the residual term's weight (None: the config's)."""
+        self.residual_weight_set = None if residual_weight is None else float(residual_weight)
 
     def state_dict(self):
         return {"rng": self.rng.bit_generator.state, "steps_taken": self.steps_taken, "failures": self.failures}
@@ -391,7 +399,8 @@ class ImitationEnv:
         imitation = R.combine(terms, weights)
         if self.config.residual_mode != "off":
             terms["residual"] = R.residual_term(self.residual.regularized(res_a), rc.k_residual)
-            total = R.combine(terms, {**weights, "residual": rc.residual_weight(self.steps_taken)})
+            w_residual = rc.residual_weight(self.steps_taken) if self.residual_weight_set is None else self.residual_weight_set
+            total = R.combine(terms, {**weights, "residual": w_residual})
         else:
             total = imitation
         return total, imitation, terms

@@ -76,12 +76,13 @@ class EvalLog:
             return True
         return self.interval_s > 0 and wall_s - self.last_wall_s >= self.interval_s
 
-    def run(self, ppo, iteration, samples, wall_s):
-        """Evaluate ppo's mean policy now; returns the record appended to evals.jsonl."""
+    def run(self, ppo, iteration, samples, wall_s, extra=None):
+        """Evaluate ppo's mean policy now; returns the record appended to evals.jsonl (with
+        the fields of `extra`, e.g. the residual weight the policy was trained at)."""
         from ..ppo.inference import InferencePolicy
 
         metrics = self.evaluate(InferencePolicy.from_ppo(ppo))
-        record = _clean({"iteration": iteration, "samples": samples, "wall_s": wall_s, **metrics})
+        record = _clean({"iteration": iteration, "samples": samples, "wall_s": wall_s, **metrics, **(extra or {})})
         key = self.key(record)
         record["best"] = self.best_key is None or key > self.best_key
         if record["best"]:

@@ -42,7 +42,7 @@ from . import status as st
 from .budget import Budget
 from .checkpoint import (has_checkpoint, load_checkpoint, load_for_resume, load_policy, policy_file, save_checkpoint,
                          save_policy)
-from .evals import EvalLog, clear_evals, quality_key, truncate_evals
+from .evals import EvalLog, clear_evals, quality_key, read_evals, truncate_evals
 from .lock import JobLock
 from .progress import append_progress, clear_progress, truncate_progress
 from .signals import StopFlag
@@ -139,7 +139,7 @@ def run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, *a
 
 def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, resume=False,
                  job_config=None, on_iteration=None, stop_flag=None, sampler=None, init_from=None,
-                 init_policy="last", evaluate=None, eval_interval_s=30.0, eval_key=quality_key):
+                 init_policy="last", evaluate=None, eval_interval_s=30.0, eval_key=quality_key, curriculum=None):
     """Train in `job_dir` until `budget` or a stop signal; returns a TrainResult.
 
     env_factory: () -> VecEnv (see core.ppo.rollout), or an EnvShards recipe (needed for more
@@ -160,7 +160,12 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                  every eval_interval_s seconds of training and at the end; evals.jsonl and
                  best.pt (core.jobs.evals). Its time counts as training time: the user waits it.
     eval_key:    metrics -> sort key of "best", larger is better (core.jobs.evals.quality_key).
+    curriculum:  optional core.jobs.curriculum.ResidualCurriculum: the residual weight the
+                 workers train at, moved by each evaluation (needs `evaluate`); a resume
+                 recomputes it from evals.jsonl.
     """
+    if curriculum is not None and evaluate is None:
+        raise ValueError("a residual curriculum moves with the evaluations: it needs `evaluate`")
     job_dir = pathlib.Path(job_dir)
     job_dir.mkdir(parents=True, exist_ok=True)
     fingerprint = _fingerprint(ppo_config, job_config)
@@ -192,6 +197,8 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                 iteration, samples, elapsed = meta["iteration"], meta["samples"], meta["elapsed_s"]
                 truncate_progress(job_dir, iteration)
                 truncate_evals(job_dir, iteration)
+                if curriculum is not None:
+                    curriculum.replay(read_evals(job_dir))
                 sampling.reset(seed=None)  # new episodes, the envs' RNG streams continue
             else:
                 if warm is not None:
@@ -217,7 +224,8 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
             while not budget.reached(iteration, samples, elapsed) and not stop():
                 t0 = time.monotonic()
                 restarts_before = sampling.worker_restarts
-                rollout = sampling.collect(ppo, T, should_stop=stop)
+                rollout = sampling.collect(ppo, T, should_stop=stop,
+                                           controls=curriculum.controls() if curriculum else None)
                 if rollout is None:
                     aborted = True
                     break
@@ -239,7 +247,10 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                 save_checkpoint(job_dir, ppo, sampling, meta_now())
                 st.write_status(job_dir, st.RUNNING, iteration=iteration, samples=samples)
                 if evals is not None and not stop() and evals.due(elapsed, budget.reached(iteration, samples, elapsed)):
-                    record["eval"] = evals.run(ppo, iteration, samples, elapsed)
+                    trained_at = {"residual_weight": curriculum.weight} if curriculum else {}
+                    record["eval"] = evals.run(ppo, iteration, samples, elapsed, extra=trained_at)
+                    if curriculum is not None:
+                        curriculum.after_eval(record["eval"])
                 if on_iteration is not None:
                     on_iteration(record)
             if aborted:

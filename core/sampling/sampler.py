@@ -46,12 +46,13 @@ class Sampler:
         self.num_envs = int(sum(s["num_envs"] for s in specs))
         self.log_std = None if first["log_std"] is None else np.asarray(first["log_std"])
 
-    def collect(self, ppo, T, should_stop=None):
+    def collect(self, ppo, T, should_stop=None, controls=None):
         """T steps of every shard with ppo's current weights -> one Rollout (None if stopped).
 
         The shards' new observation statistics are folded into ppo.normalizer in shard order.
+        controls: env settings the learner moves (ImitationEnv.set_controls), or None.
         """
-        results = self._sample(learner_weights(ppo), T, should_stop)
+        results = self._sample(learner_weights(ppo, controls), T, should_stop)
         if results is None:
             return None
         rollouts = []

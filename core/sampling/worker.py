@@ -121,6 +121,8 @@ class RolloutWorker(Acting):
         self.policy.load_state_dict(weights["policy"])
         self.value_net.load_state_dict(weights["value"])
         self.normalizer.load_state_dict(weights["normalizer"])
+        if weights.get("env") and hasattr(self.env, "set_controls"):
+            self.env.set_controls(**weights["env"])
         self.normalizer.fresh = RunningNormalizer(self.obs_dim, clip=self.config.obs_clip,
                                                   enabled=self.config.normalize_obs)
         rollout = self.collector.collect(T, should_stop=should_stop)
@@ -144,10 +146,11 @@ class RolloutWorker(Acting):
             self.env.close()
 
 
-def learner_weights(ppo):
-    """What a worker needs of the learner each iteration (CPU tensors and floats only)."""
+def learner_weights(ppo, controls=None):
+    """What a worker needs of the learner each iteration (CPU tensors and floats only), and
+    the env settings the learner moves (`controls`: ImitationEnv.set_controls' arguments)."""
     return {"policy": ppo.policy.state_dict(), "value": ppo.value_net.state_dict(),
-            "normalizer": ppo.normalizer.state_dict()}
+            "normalizer": ppo.normalizer.state_dict(), "env": dict(controls or {})}
 
 
 def merge_rollouts(rollouts):
