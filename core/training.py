@@ -48,7 +48,7 @@ on 05_06, 47 % against 23 % on 35_17."""
 IMITATION_RESIDUAL_MAX = 0.45
 """New imitation jobs move their residual weight with their evaluations, from the preset's up
 to this (reward.w_residual_max, core.jobs.curriculum): up while the clip plays whole on more
-than 15 % of body weight in residual force, down otherwise. A/B in core/jobs/curriculum.py.
+than 15 % of body weight in residual force, down otherwise. A/B: README, Quality.
 Not for a job that sets w_residual_max (null: off) or w_residual_end, or evaluates only at
 its ends (evaluation.interval_s 0); saved jobs keep what they trained with."""
 IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True}
@@ -163,6 +163,7 @@ def resolve(raw, base_dir=None, saved=False):
     if not isinstance(env, dict):
         raise ConfigError("'env' must be an object of settings")
     env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **({} if saved else NEW_JOB_ENV_DEFAULTS), **env}, "env")
+    evaluation = from_dict(EvaluationConfig, raw.get("evaluation") or {}, "evaluation")
     job = Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
               units=raw.get("units", "auto"), fps=raw.get("fps"),
               humanoid=from_dict(HumanoidConfig, {**({} if saved else IMITATION_HUMANOID_DEFAULTS),
@@ -170,21 +171,21 @@ def resolve(raw, base_dir=None, saved=False):
               env=env,
               reward_preset=raw.get("reward_preset", "ballet"),
               reward=_with_residual_curriculum(reward_config(raw.get("reward_preset", "ballet"), **reward), reward,
-                                               raw.get("evaluation"), saved),
+                                               evaluation, saved),
               ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
               budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed,
               sampler=sampler_from_config(raw.get("sampler"), env),
               repair=from_dict(RepairConfig, raw.get("repair") or {}, "repair"),
-              evaluation=from_dict(EvaluationConfig, raw.get("evaluation") or {}, "evaluation"))
+              evaluation=evaluation)
     if job.reward.w_residual_max is not None and not job.evaluation.interval_s > 0:
         raise ConfigError("reward.w_residual_max moves the residual weight after each evaluation: "
                           "it needs evaluation.interval_s > 0")
     return job
 
 
-def _with_residual_curriculum(reward, raw_reward, raw_evaluation, saved):
-    """RewardConfig `reward` with IMITATION_RESIDUAL_MAX for a new job that leaves it to us."""
-    evaluation = from_dict(EvaluationConfig, raw_evaluation or {}, "evaluation")
+def _with_residual_curriculum(reward, raw_reward, evaluation, saved):
+    """RewardConfig `reward` with IMITATION_RESIDUAL_MAX for a new job that leaves it to us
+    (raw_reward: the job's own reward settings; evaluation: its EvaluationConfig)."""
     if saved or {"w_residual_max", "w_residual_end"} & set(raw_reward) or not evaluation.interval_s > 0:
         return reward
     return dataclasses.replace(reward, w_residual_max=max(IMITATION_RESIDUAL_MAX, reward.w_residual))

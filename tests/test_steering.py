@@ -64,3 +64,6 @@ def test_a_quickened_forecast_covers_the_same_path_in_less_time():
     np.testing.assert_allclose(fast_q[-1, :2], slow_q[-1, :2], atol=0.01)  # the same place, 8 frames not 12
     np.testing.assert_allclose(fast_q[-1, 3:7], slow_q[-1, 3:7], atol=1e-6)  # facing the same way
     np.testing.assert_array_equal(quickened(feats, 1.0, layout), feats)
+    from core.synthesis.steering import SpeedSteering
+    np.testing.assert_array_equal(SpeedSteering(0.5).played(feats, layout), feats)  # fast enough: as drawn
+    np.testing.assert_allclose(SpeedSteering(5.0, max_tempo=1.5).played(feats, layout), fast)

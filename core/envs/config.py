@@ -61,8 +61,10 @@ class RewardConfig:
 
     w_residual_max: float | None = None
     """Highest weight of an evaluation-driven curriculum (None: off; core.jobs.curriculum):
-    from w_residual, each evaluation that plays the clip whole raises the weight by
-    `residual_step`, each that falls lowers it by as much. Needs the job's evaluations."""
+    from w_residual, each evaluation that plays the clip whole on more than `residual_target`
+    of body weight in residual force raises the weight by `residual_step`, each other one
+    lowers it by as much. Needs the job's evaluations. New imitation jobs get 0.45
+    (core.training.IMITATION_RESIDUAL_MAX)."""
     residual_step: float = 0.05
     """How far one evaluation moves the curriculum's weight."""
     residual_target: float = 0.15

@@ -19,7 +19,6 @@ import numpy as np
 from ..envs.imitation import ImitationEnv, tracking_arrays, tracking_obs
 from ..kinematic.poses import moved_to, root_start
 from .segments import reference_from_qpos
-from .steering import quickened
 
 
 class DualEnv(ImitationEnv):
@@ -102,12 +101,7 @@ class DualEnv(ImitationEnv):
         feats, self.z[envs] = feats[pick, chosen], z[pick, chosen]  # (B, f, D), (B, z_dim)
         for b, i in enumerate(envs):
             xy, h = root_start(self.history[i, -1])
-            seg_feats = feats[b]
-            if self.steering:
-                tempo = self.steering.tempo(seg_feats, layout)
-                if tempo > 1.0:
-                    seg_feats = quickened(seg_feats, tempo, layout)
-            q = to_qpos(seg_feats, fps, xy, h)
+            q = to_qpos(self.steering.played(feats[b], layout) if self.steering else feats[b], fps, xy, h)
             self.seg_len[i] = q.shape[0]
             seg_q = np.concatenate([self.datas[i].qpos[None].copy(), q], axis=0)
             seg_q[1:, 2] += self.lift

@@ -3,8 +3,7 @@ play, and how fast.
 
     steer = SpeedSteering(data_speed(problem))          # the training clips' median speed
     pick = steer.pick(feats, layout)                    # (K, B, f, D) forecasts -> (B,) index
-    tempo = steer.tempo(feats[pick[b], b], layout)      # 1 .. max_tempo
-    played = quickened(chosen, tempo, layout)           # (floor(f / tempo), D)
+    played = steer.played(feats[pick[b], b], layout)    # (f, D), or quickened: (floor(f / tempo), D)
 
 At every segment the CVAE draws `candidates` futures from the simulated past (samples of its
 prior, as it would draw one), and the character tracks the one whose mean root speed is
@@ -101,3 +100,8 @@ class SpeedSteering:
         if self.max_tempo <= 1.0 or speed <= 1e-6:  # a character standing still is not sped up
             return 1.0
         return float(np.clip(self.speed_m_s / speed, 1.0, self.max_tempo))
+
+    def played(self, feats, layout):
+        """feats (f, D), the chosen forecast -> the features to play: as drawn, or quickened by its tempo."""
+        tempo = self.tempo(feats, layout)
+        return quickened(feats, tempo, layout) if tempo > 1.0 else feats
