@@ -68,6 +68,7 @@ LIMITS = {
     "ACLSTMConfig": {"hidden": NET_WIDTH, "layers": Range(1, 1000), "gt_steps": AT_LEAST_1, "lr": LEARNING_RATE,
                      "batch_size": AT_LEAST_1},
     "KinematicJobConfig": {"seed": SEED, "steps_per_iteration": AT_LEAST_1, "num_threads": THREADS},
+    "ImitationEvaluationConfig": {"interval_s": Range(0.0, 1e7), "physics_refine": Range(1, 8)},
     # a day of synthesis per evaluation at most: a typo of a few zeros stops the job, not the machine
     "GaitEvaluationConfig": {"interval_s": Range(0.0, 1e7), "seconds": Range(0.0, 86400.0, lo_open=True),
                              "seed": SEED},

@@ -5,6 +5,8 @@ result.npz (per 30 Hz frame): qpos (F, nq), body_pos (F, B, 3), body_quat (F, B,
 ref_body_pos (F, B, 3), residual_force (F, M, 3) world N, residual_point (F, M, 3) world m,
 foot_contact (F, 2) bool, foot_height (F, 2) m, body_names, fps. metrics.json: the metric names of DESIGN.md.
 """
+import copy
+import dataclasses
 import os
 
 import mujoco
@@ -186,16 +188,32 @@ def foot_skating(run, fps, pairs=None):
 
 def evaluate_policy(job, humanoid, reference, policy, where="the policy"):
     """Play `policy` (obs -> mean action) over the whole clip from frame 0 without start
-    noise; -> (play() record, metrics dict). Any episode cut of the job's training
-    (env.max_episode_frames, tracking-error ends) is off: the user's clip is played whole."""
+    noise, in the job's evaluation physics (evaluation.physics_refine); -> (play() record,
+    metrics dict). Any episode cut of the job's training (env.max_episode_frames,
+    tracking-error ends) is off: the user's clip is played whole."""
     from .training import make_env
 
-    env = make_env(job, humanoid, reference, num_envs=1, num_threads=1, **EVALUATION_ENV)
+    played = refined_humanoid(humanoid, job.evaluation.physics_refine)
+    env = make_env(job, played, reference, num_envs=1, num_threads=1, **EVALUATION_ENV)
     policy.check_fits(env, where)
     run = play(env, policy)
     frames = run["body_pos"].shape[0]
     metrics = metrics_of(run, reference, humanoid.mass_kg, reference_run=play_reference(env, reference, frames=frames))
     return run, metrics
+
+
+def refined_humanoid(humanoid, refine):
+    """`humanoid` simulated `refine` times finer: its MuJoCo model (a copy) with the timestep
+    divided by `refine` and every geom's contact time constant (solref[0], s, when positive)
+    as well, so a floor of two training steps stays one of two steps. The policy still acts
+    at its own rate (the env substeps `refine` times as often). refine 1: `humanoid` itself."""
+    if refine == 1:
+        return humanoid
+    model = copy.deepcopy(humanoid.model)
+    model.opt.timestep /= refine
+    timeconst = model.geom_solref[:, 0]
+    model.geom_solref[:, 0] = np.where(timeconst > 0, timeconst / refine, timeconst)
+    return dataclasses.replace(humanoid, model=model)
 
 
 EVALUATION_ENV = {"init_noise": 0.0, "max_episode_frames": 0, "max_tracking_error_m": 0.0, "feedback_base_hz": 0.0}

@@ -9,7 +9,8 @@ The JSON config of a job (every key optional except `clip`; unknown keys are err
      "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0,
      "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null},   (core.sampling)
      "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25},   (core.mocap.repair)
-     "evaluation": {"interval_s": 30}}   (EvaluationConfig: the quality measured while training)
+     "evaluation": {"interval_s": 30, "physics_refine": 2}}   (ImitationEvaluationConfig: the quality
+                                                                 measured while training, and how Bake plays)
 """
 import dataclasses
 import functools
@@ -69,6 +70,17 @@ side for 5 min, seed 0: feet sink at most 9 mm against 16 (02_01, tracking 37 / 
 38 / 11) and 9 against 17 (05_06, 113 frames at 138 mm against 112 at 129); the floor deciding
 at 0.01: 11 and 15 mm. Saved jobs keep what they trained with (their config spells out the
 timestep; a contact setting missing from it means the old one)."""
+IMITATION_EVALUATION_DEFAULTS = {"physics_refine": 2}
+"""New imitation jobs play their evaluations, and so Bake, at 600 Hz on a floor of 0.0035 s:
+twice the training's rate, and the floor as hard as that rate allows (two steps, as the
+training's 0.007 s is two of its). At 300 Hz a foot landing from a jump at 1.8 m/s is first
+found 5 mm into the floor and takes four steps to stop: the feet sank up to 21 mm (90_05's
+landing; the 95th percentile of the frames was 3 mm). The 34 best and last policies of
+session 12's 10-minute jobs (05_06, 05_13, 90_05, 35_17, the 3-minute demo) replayed both
+ways: every one of the 32 successes stays a success; peak penetration 5-21 mm -> 1-8 mm;
+world MPJPE -2.5 to +10.9 mm (median +1.5); foot skating -0.12 to +0.04 m/s. Training
+stays at 300 Hz (its samples cost half); an evaluation costs twice a 300 Hz one (about
+0.1 s more for 05_06). Saved jobs keep playing as they trained."""
 MIN_FRAMES = 10
 """Shortest clip (at 30 Hz) worth training on: a third of a second."""
 
@@ -84,6 +96,17 @@ class EvaluationConfig:
     def __post_init__(self):
         if not self.interval_s >= 0:
             raise ConfigError(f"evaluation.interval_s must be >= 0 seconds, got {self.interval_s!r}")
+
+
+@dataclasses.dataclass
+class ImitationEvaluationConfig(EvaluationConfig):
+    """An imitation job's evaluations, which are also what `evaluate` and Bake play."""
+
+    physics_refine: int = 1
+    """Each physics step of the training is played as this many finer ones, the floor
+    contact's time constant shortened as much (core.evaluate.refined_humanoid): the same
+    policy at 30 Hz in a finer simulation with a harder floor. 1: as trained. New imitation
+    jobs get IMITATION_EVALUATION_DEFAULTS."""
 
 
 class JobMethods:
@@ -116,7 +139,7 @@ class Job(JobMethods):
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
     repair: RepairConfig = dataclasses.field(default_factory=RepairConfig)
-    evaluation: EvaluationConfig = dataclasses.field(default_factory=EvaluationConfig)
+    evaluation: ImitationEvaluationConfig = dataclasses.field(default_factory=ImitationEvaluationConfig)
 
 
 def resume_identity(job):
@@ -163,7 +186,8 @@ def resolve(raw, base_dir=None, saved=False):
     if not isinstance(env, dict):
         raise ConfigError("'env' must be an object of settings")
     env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **({} if saved else NEW_JOB_ENV_DEFAULTS), **env}, "env")
-    evaluation = from_dict(EvaluationConfig, raw.get("evaluation") or {}, "evaluation")
+    evaluation = from_dict(ImitationEvaluationConfig, {**({} if saved else IMITATION_EVALUATION_DEFAULTS),
+                                                       **(raw.get("evaluation") or {})}, "evaluation")
     job = Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
               units=raw.get("units", "auto"), fps=raw.get("fps"),
               humanoid=from_dict(HumanoidConfig, {**({} if saved else IMITATION_HUMANOID_DEFAULTS),
