@@ -244,6 +244,42 @@ def test_the_residual_weight_rises_while_the_clip_plays_on_too_much_force_falls_
         run_training(_ControlledPointMass, cfg, Budget(iterations=1), tmp_path / "b", curriculum=curriculum())
 
 
+class _ActionSpread(PointMassEnv):
+    """The toy env, noting the spread of the actions it is given at each step."""
+    spreads = []
+
+    def step(self, actions):
+        self.spreads.append(float(np.std(actions)))
+        return super().step(actions)
+
+
+def test_the_policy_explores_widely_until_an_evaluation_plays_the_clip_whole_then_as_played(tmp_path):
+    from core.jobs.curriculum import ResidualCurriculum
+
+    # fell, played whole, fell: the switch is for good
+    script = iter([_fake_metrics(False, 20, 200), _fake_metrics(True, 50, 80, 0.3), _fake_metrics(False, 20, 200),
+                   _fake_metrics(False, 20, 200)])
+    cfg = ppo_config("fast", **{**TOY_PPO, "log_std": 0.5})
+
+    def curriculum():
+        return ResidualCurriculum(low=0.15, high=0.15, step=0.05, played_log_std=[-3.0, -3.0])
+
+    _ActionSpread.spreads = []
+    run_training(_ActionSpread, cfg, Budget(iterations=3), tmp_path, evaluate=lambda policy: next(script),
+                 eval_interval_s=1e-9, curriculum=curriculum())
+    per_iteration = np.array(_ActionSpread.spreads).reshape(3, -1).mean(axis=1)
+    assert per_iteration[0] > 1.0 and per_iteration[1] > 1.0  # std e^0.5 = 1.65 until the second evaluation
+    assert per_iteration[2] < 0.2 * per_iteration[0]  # then e^-3 = 0.05 (and the policy's own spread)
+    assert load_policy(tmp_path / "policy.pt").meta["log_std"] == pytest.approx([-3.0, -3.0])
+    _ActionSpread.spreads = []
+    resumed = curriculum()
+    run_training(_ActionSpread, cfg, Budget(iterations=4), tmp_path, resume=True,
+                 evaluate=lambda policy: next(script), eval_interval_s=1e-9, curriculum=resumed)
+    assert resumed.played and np.mean(_ActionSpread.spreads) < 0.2 * per_iteration[0]
+    assert ResidualCurriculum.of_reward(RewardConfig(w_residual=0.15), played_log_std=[-1.6, -1.0]) == \
+        ResidualCurriculum(low=0.15, high=0.15, step=0.05, target=0.15, weight=0.15, played_log_std=[-1.6, -1.0])
+
+
 def test_a_residual_curriculum_is_a_reward_setting_that_needs_evaluations(tmp_path):
     from core.config_util import ConfigError
     from core.envs.config import reward_config

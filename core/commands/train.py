@@ -130,10 +130,20 @@ def _train(args, job, hum, ref, repairs):
                           init_from=args.init_from, init_policy=args.init_policy,
                           evaluate=job_evaluator(job, hum, ref),
                           eval_interval_s=job.evaluation.interval_s,
-                          curriculum=ResidualCurriculum.of_reward(job.reward))
+                          curriculum=ResidualCurriculum.of_reward(job.reward, played_log_std(job, hum, ref)))
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0
+
+
+def played_log_std(job, hum, ref):
+    """(act_dim,) the log std a job explores with once it has played its clip whole
+    (env.residual_log_std_played), or None when it does not switch."""
+    if job.env.residual_log_std_played is None:
+        return None
+    from ..training import make_env
+
+    return make_env(job, hum, ref, num_envs=1, num_threads=1).action_log_std(job.ppo.log_std, played=True)
 
 
 def eval_line(e):

@@ -152,6 +152,10 @@ class EnvConfig:
     residual_log_std: float | None = None
     """Fixed log std of the residual-force action dimensions (None: the PPO log_std, -2.3 in
     the paper, i.e. 10 N of exploration against ~640 N of body weight)."""
+    residual_log_std_played: float | None = None
+    """The residual-force dimensions' log std from the first evaluation that plays the clip
+    whole on (None: residual_log_std throughout; core.jobs.curriculum): explore the residual
+    force widely until the policy gets through the clip's hard part, then as narrowly as this."""
     implicit_yaw_torque: bool = True
     """Implicit mode: the root wrench includes a torque about the vertical axis (the paper's
     6-D eta_r). False drops it: a Bandai dual policy used it to turn ~1.4 rad/s whatever its

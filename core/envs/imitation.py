@@ -115,10 +115,14 @@ class ImitationEnv:
             self.fixed_base = (lo + hi) / 2
             self.fixed_scale = np.maximum((hi - lo) / 2 + 0.2, self.config.action_scale)
 
-    def action_log_std(self, default):
+    def action_log_std(self, default, played=False):
         """(act_dim,) fixed log std per action dimension: `default` for the PD targets, the
-        config's residual_log_std (if set) for the residual forces."""
-        res = default if self.config.residual_log_std is None else self.config.residual_log_std
+        config's residual_log_std (if set) for the residual forces; played: the one once the
+        clip has been played whole (residual_log_std_played, if set)."""
+        cfg = self.config
+        res = cfg.residual_log_std_played if played and cfg.residual_log_std_played is not None else \
+            cfg.residual_log_std
+        res = default if res is None else res
         return [float(default)] * self.nh + [float(res)] * self.residual.dim
 
     # ---- VecEnv protocol ---------------------------------------------------------------

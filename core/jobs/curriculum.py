@@ -34,22 +34,30 @@ class ResidualCurriculum:
     step: float
     target: float = 0.0
     weight: float = None
+    played_log_std: list = None
+    """(act_dim,) the policy's log std from the first evaluation that plays the clip whole on
+    (env.residual_log_std_played); None: the policy's own throughout."""
+    played: bool = False
+    """Whether an evaluation has played the clip whole."""
 
     def __post_init__(self):
         if self.weight is None:
             self.weight = self.low
 
     @classmethod
-    def of_reward(cls, reward):
-        """The curriculum of a RewardConfig, or None when it has no w_residual_max."""
-        if reward.w_residual_max is None:
+    def of_reward(cls, reward, played_log_std=None):
+        """The curriculum of a RewardConfig (and the log std to switch to once the clip plays),
+        or None when it has neither a w_residual_max nor a played_log_std."""
+        if reward.w_residual_max is None and played_log_std is None:
             return None
-        return cls(low=reward.w_residual, high=reward.w_residual_max, step=reward.residual_step,
-                   target=reward.residual_target)
+        high = reward.w_residual if reward.w_residual_max is None else reward.w_residual_max
+        return cls(low=reward.w_residual, high=high, step=reward.residual_step, target=reward.residual_target,
+                   played_log_std=None if played_log_std is None else [float(v) for v in played_log_std])
 
     def after_eval(self, metrics):
         """Move the weight after an evaluation (its metrics: `success`,
         `residual_force_body_weight_ratio`); returns the new weight."""
+        self.played = self.played or bool(metrics.get("success"))
         leaning = metrics.get("residual_force_body_weight_ratio", 0.0) > self.target
         move = self.step if metrics.get("success") and leaning else -self.step
         self.weight = round(min(self.high, max(self.low, self.weight + move)), 6)
@@ -57,7 +65,7 @@ class ResidualCurriculum:
 
     def replay(self, records):
         """The weight after the evaluation records (evals.jsonl's lines, in order) of a job."""
-        self.weight = self.low
+        self.weight, self.played = self.low, False
         for record in records:
             self.after_eval(record)
         return self.weight
@@ -65,3 +73,7 @@ class ResidualCurriculum:
     def controls(self):
         """What the sampling workers set on their envs (ImitationEnv.set_controls)."""
         return {"residual_weight": self.weight}
+
+    def log_std(self):
+        """(act_dim,) the log std the policy explores with now, or None: its own."""
+        return self.played_log_std if self.played else None

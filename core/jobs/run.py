@@ -123,6 +123,12 @@ def _load_warm_start(init_from, policy="last"):
     return meta, ppo_state
 
 
+def _explore_as(ppo, curriculum):
+    """The policy's log std as the curriculum has it now (when it has one to switch to)."""
+    if curriculum.log_std() is not None:
+        ppo.set_log_std(curriculum.log_std())
+
+
 def _check_dims(init_from, meta, sampling):
     if (meta["obs_dim"], meta["act_dim"]) != (sampling.obs_dim, sampling.act_dim):
         raise ConfigError(f"{init_from}: its policy sees {meta['obs_dim']} observations and acts on {meta['act_dim']}; "
@@ -161,8 +167,9 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                  best.pt (core.jobs.evals). Its time counts as training time: the user waits it.
     eval_key:    metrics -> sort key of "best", larger is better (core.jobs.evals.quality_key).
     curriculum:  optional core.jobs.curriculum.ResidualCurriculum: the residual weight the
-                 workers train at, moved by each evaluation (needs `evaluate`); a resume
-                 recomputes it from evals.jsonl.
+                 workers train at, moved by each evaluation (needs `evaluate`), and the log
+                 std the policy switches to once an evaluation plays the clip whole; a resume
+                 recomputes both from evals.jsonl.
     """
     if curriculum is not None and evaluate is None:
         raise ValueError("a residual curriculum moves with the evaluations: it needs `evaluate`")
@@ -199,6 +206,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                 truncate_evals(job_dir, iteration)
                 if curriculum is not None:
                     curriculum.replay(read_evals(job_dir))
+                    _explore_as(ppo, curriculum)  # an evaluation may be newer than the checkpoint
                 sampling.reset(seed=None)  # new episodes, the envs' RNG streams continue
             else:
                 if warm is not None:
@@ -251,6 +259,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                     record["eval"] = evals.run(ppo, iteration, samples, elapsed, extra=trained_at)
                     if curriculum is not None:
                         curriculum.after_eval(record["eval"])
+                        _explore_as(ppo, curriculum)
                 if on_iteration is not None:
                     on_iteration(record)
             if aborted:

@@ -145,6 +145,11 @@ class PPO(Acting):
             },
         }
 
+    def set_log_std(self, log_std):
+        """Explore with this fixed log std (act_dim,) from now on (the workers get it with the
+        policy's weights: it is a buffer of the policy's state_dict)."""
+        self.policy.log_std.copy_(torch.as_tensor(log_std, dtype=torch.float32).expand_as(self.policy.log_std))
+
     def load_weights(self, d):
         """Networks and observation normalizer of a state_dict, for a warm start: the
         optimizers start afresh (with this config's learning rates) and the RNGs keep this
