@@ -17,9 +17,15 @@ ramp from 0.15 to 0.45 over the first 0.64 M samples, where the constant weight 
 whole); one without the target kept pushing a clip already under it (05_13: 9 % of body
 weight at 76 mm world MPJPE, against 13 % at 59 mm with the constant weight).
 
-The weight is a function of the evaluations in evals.jsonl, so a resumed job recomputes it
-from them (nothing else to save), and every evaluation records the weight it was trained at.
-The workers get it with the policy's weights each iteration (core.sampling.worker).
+It also switches the exploration of the residual force (env.residual_log_std_played): wide
+until the first evaluation that plays the clip whole, the policy's own from then on. Wide, a
+policy finds the push that carries it through a clip's hard part sooner (05_06's leap);
+kept wide, it goes on leaning on the force (40 % of body weight at 10 minutes, README).
+
+The weight and the switch are functions of the evaluations in evals.jsonl, so a resumed job
+recomputes them (nothing else to save), and every evaluation records the weight it was
+trained at. The workers get both with the policy's weights each iteration
+(core.sampling.worker; the log std is a buffer of the policy's state_dict).
 """
 import dataclasses
 
