@@ -3,11 +3,10 @@ import numpy as np
 import pytest
 
 from conftest import mocap
-from core.config_util import ConfigError
 from core.envs.config import EnvConfig, RewardConfig
 from core.envs.imitation import ImitationEnv
 from core.evaluate import evaluate_policy, refined_humanoid
-from core.training import build_problem, read_config_file, resolve
+from core.training import build_problem, resolve
 
 
 def _job(**evaluation):
@@ -40,21 +39,6 @@ def test_refined_humanoid_steps_finer_on_a_harder_floor_and_leaves_the_original(
     coarse_env, fine_env = (ImitationEnv(h, ref, EnvConfig(num_envs=1, num_threads=1), RewardConfig(), seed=0)
                             for h in (hum, fine))
     assert fine_env.substeps == 2 * coarse_env.substeps  # the policy still acts at 30 Hz
-
-
-def test_new_jobs_play_twice_as_fine_saved_ones_as_they_trained_and_bad_values_are_refused(tmp_path):
-    import json
-
-    job = _job()
-    assert job.evaluation.physics_refine == 2
-    saved = tmp_path / "config.json"
-    config = job.to_dict()
-    del config["evaluation"]["physics_refine"]  # a job saved before the setting
-    saved.write_text(json.dumps(config))
-    assert read_config_file(str(saved)).evaluation.physics_refine == 1
-    for bad in (0, 9, 1.5, "2"):
-        with pytest.raises(ConfigError, match="physics_refine"):
-            _job(physics_refine=bad)
 
 
 def test_a_fall_sinks_into_the_floor_less_in_the_refined_physics():

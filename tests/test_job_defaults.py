@@ -50,3 +50,18 @@ def test_a_saved_job_keeps_the_papers_450_hz(walk, tmp_path):
     assert _floor_timeconst(env.model) == pytest.approx(0.02)  # MuJoCo's, as it trained
     # and a user's own setting wins over the default
     assert resolve({"clip": walk, "humanoid": {"timestep_s": 0.002}}).humanoid.timestep_s == 0.002
+
+
+def test_new_jobs_evaluate_twice_as_fine_saved_ones_as_they_trained_and_bad_values_are_refused(walk, tmp_path):
+    from core.config_util import ConfigError
+
+    job = resolve({"clip": walk})
+    assert job.evaluation.physics_refine == 2
+    saved = job.to_dict()
+    del saved["evaluation"]["physics_refine"]  # a job saved before the setting
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    assert read_config_file(str(tmp_path / "config.json")).evaluation.physics_refine == 1
+    assert resolve({"clip": walk, "evaluation": {"physics_refine": 1}}).evaluation.physics_refine == 1
+    for bad in (0, 9, 1.5, "2"):
+        with pytest.raises(ConfigError, match="physics_refine"):
+            resolve({"clip": walk, "evaluation": {"physics_refine": bad}})
