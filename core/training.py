@@ -77,7 +77,7 @@ training's 0.007 s is two of its). At 300 Hz a foot landing from a jump at 1.8 m
 found 5 mm into the floor and takes four steps to stop: the feet sank up to 21 mm (90_05's
 landing; the 95th percentile of the frames was 3 mm). The 34 best and last policies of
 session 12's 10-minute jobs (05_06, 05_13, 90_05, 35_17, the 3-minute demo) replayed both
-ways: every one of the 32 successes stays a success; peak penetration 5-21 mm -> 1-8 mm;
+ways (bench/bench_physics_refine.py): every one of the 32 successes stays a success; peak penetration 5-21 mm -> 1-8 mm;
 world MPJPE -2.5 to +10.9 mm (median +1.5); foot skating -0.12 to +0.04 m/s. Training
 stays at 300 Hz (its samples cost half); an evaluation costs twice a 300 Hz one (about
 0.1 s more for 05_06). Saved jobs keep playing as they trained."""
