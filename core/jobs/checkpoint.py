@@ -33,7 +33,7 @@ FORMAT = 1
 def _to_safe(x):
     """numpy -> torch (recursively), so weights_only loading accepts it."""
     if isinstance(x, np.ndarray):
-        return torch.from_numpy(np.ascontiguousarray(x))
+        return torch.from_numpy(np.require(x, requirements=["C", "W"]))  # a read-only array is copied
     if isinstance(x, np.generic):
         return x.item()
     if isinstance(x, dict):
