@@ -47,7 +47,8 @@ FRACTION = Range(0.0, 1.0)
 LIMITS = {
     "Budget": {"samples": AT_LEAST_1, "minutes": Range(0.0, 1e7, lo_open=True), "iterations": AT_LEAST_1},
     "EnvConfig": {"num_envs": Range(1, 65536), "num_threads": THREADS, "residual_unit_n": POSITIVE,
-                  "residual_log_std": LOG_STD, "residual_log_std_played": LOG_STD, "contact_range_m": Range(0.0, 100.0), "action_scale": POSITIVE,
+                  "residual_log_std": LOG_STD, "residual_log_std_played": LOG_STD,
+                  "contact_range_m": Range(0.0, 100.0), "action_scale": POSITIVE,
                   # the control rate divides the simulation rate (substeps = 1 / (timestep * fps))
                   "policy_fps": Range(0.0, 10000.0, lo_open=True), "max_qacc": POSITIVE},
     "PPOConfig": {"seed": SEED, "num_threads": THREADS, "gamma": Range(0.0, 1.0, lo_open=True),
