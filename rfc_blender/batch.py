@@ -143,6 +143,9 @@ def parser():
     s.add_argument("--python", default="", help="interpreter with mujoco and torch (default: auto-detected)")
     _threads_flag(s)
     _ray_training_flags(s)
+    s.add_argument("--settings", default="", metavar="JSON",
+                   help='job config settings on top of the defaults, e.g. \'{"env": {"residual_log_std": -1.0}}\' '
+                        "(core/training.py)")
     s.add_argument("--iterations", type=int, default=0, help=argparse.SUPPRESS)
     s.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
     s = sub.add_parser("bake", help="bake a trained job onto its armature")
@@ -278,7 +281,7 @@ def demo_crowd_commands(args):
 
 def demo_commands(args):
     """The command lines the `demo` command runs."""
-    from core.commands.demo import demo_clip
+    from core.commands.demo import DEMO_SETTINGS, demo_clip
 
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
@@ -290,11 +293,27 @@ def demo_commands(args):
 
         shutil.rmtree(job)
     train = ["train", "--minutes", str(args.minutes), "--job-dir", job, "--from-file"]
+    train += ["--settings", json.dumps(DEMO_SETTINGS)] if asf else []  # the ballet clip, not the generated walk
     train += ["--iterations", str(args.iterations)] if args.iterations else []
     train += ["--tiny"] if args.tiny else []
     train += ["--python", args.python] if args.python else []
     imp = ["import", clip] + (["--asf", asf] if asf else [])
     return [imp, train, ["bake"], ["preview", "--out", out], ["save", os.path.join(out, "demo.blend")], ["report"]]
+
+
+def _train_overrides(args):
+    """The job config settings of `train --settings JSON` (and --tiny's), merged one level deep."""
+    settings = {}
+    if args.settings:
+        try:
+            settings = json.loads(args.settings)
+        except json.JSONDecodeError as err:
+            raise BatchError(f"--settings: not valid JSON ({err.msg} at character {err.pos})") from None
+        if not isinstance(settings, dict):
+            raise BatchError("--settings: expected a JSON object of job config settings")
+    if args.tiny:
+        settings = {**TINY, **{k: {**TINY.get(k, {}), **v} if isinstance(v, dict) else v for k, v in settings.items()}}
+    return settings or None
 
 
 class Session:
@@ -376,7 +395,7 @@ def run_command(session, args):
                 info = training.start(context, obj, action=action, frame_start=start, frame_end=end, mode=args.mode,
                                       explicit_bodies=[b for b in args.explicit_bodies.split(",") if b],
                                       preset=args.preset, minutes=args.minutes, iterations=args.iterations or None,
-                                      seed=args.seed, overrides=TINY if args.tiny else None, python=python,
+                                      seed=args.seed, overrides=_train_overrides(args), python=python,
                                       job_dir=args.job_dir or None, from_file=args.from_file)
             except (ValueError, RuntimeError, OSError) as err:
                 raise BatchError(str(err)) from None

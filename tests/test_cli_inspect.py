@@ -127,6 +127,33 @@ def test_batch_demo_runs_on_the_examples_and_ends_with_the_report(tmp_path):
                                          python=""))
     assert cmds[0] == ["import", str(ROOT / "examples" / "05_06.amc"), "--asf", str(ROOT / "examples" / "08.asf")]
     assert [c[0] for c in cmds] == ["import", "train", "bake", "preview", "save", "report"]
+    from core.commands.demo import DEMO_SETTINGS
+
+    train = cmds[1]
+    assert json.loads(train[train.index("--settings") + 1]) == DEMO_SETTINGS  # through the ballet leap in 3 min
+    walk = demo_commands(SimpleNamespace(out=str(tmp_path / "w"), synthetic=True, minutes=1.0, iterations=0,
+                                         tiny=False, python=""))
+    assert "--settings" not in walk[1]  # the generated walk trains with the defaults
+
+
+def test_batch_train_settings_merge_over_tiny_and_bad_json_is_refused():
+    from types import SimpleNamespace
+
+    sys.path.insert(0, str(ROOT))
+    from rfc_blender.batch import TINY, BatchError, _train_overrides
+
+    def overrides(settings, tiny=False):
+        return _train_overrides(SimpleNamespace(settings=settings, tiny=tiny))
+
+    assert overrides("") is None and overrides("", tiny=True) == TINY
+    assert overrides('{"env": {"residual_log_std": -1.0}}') == {"env": {"residual_log_std": -1.0}}
+    merged = overrides('{"env": {"residual_log_std": -1.0}, "seed": 3}', tiny=True)
+    assert merged["env"] == {**TINY["env"], "residual_log_std": -1.0} and merged["ppo"] == TINY["ppo"]
+    assert merged["seed"] == 3
+    with pytest.raises(BatchError, match="--settings: not valid JSON"):
+        overrides('{"env": ')
+    with pytest.raises(BatchError, match="expected a JSON object"):
+        overrides("[1, 2]")
 
 
 def test_demo_clip_without_shared_data(tmp_path):

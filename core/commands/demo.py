@@ -20,6 +20,12 @@ POLICY_HZ = 30
 EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "examples")
 """The repository's examples/ folder (beside core/): the demo clip, CMU 05_06 with subject 08's ASF."""
 DEMO_AMC, DEMO_ASF = "05_06.amc", "08.asf"
+DEMO_SETTINGS = {"env": {"residual_log_std": -1.0, "residual_log_std_played": -1.6}}
+"""The demo's job settings on the ballet clip (README, Quality): explore the residual force
+widely until an evaluation plays the clip whole. With the defaults 05_06 stalls at its leap
+(frames 112-122) until 5-7 minutes; so it plays whole within the demo's 3 minutes (both
+cores, seed 0: from 2.1 min, 80 mm at 3), leaning on the residual force for about a third of
+body weight. Not the default: at 10 minutes it costs residual force on the other clips."""
 
 
 def add_parser(subparsers):
@@ -75,9 +81,11 @@ def run(args):
               f"reference {ref.frames} frames in {t_ref * 1000:.0f} ms (load {t_load * 1000:.0f} ms); "
               f"replay {fps:.0f} frames/s, max joint error vs parser {err * 1000:.2f} mm")
     job = os.path.join(args.out, "job")
-    cmd = [sys.executable, "-m", "core", "train", "--clip", path, "--job-dir", job, "--minutes", str(args.minutes)]
-    if asf:
-        cmd += ["--asf", asf]
+    config = os.path.join(args.out, "demo_config.json")
+    with open(config, "w") as f:
+        json.dump({"clip": os.path.abspath(path), **({"asf": os.path.abspath(asf), **DEMO_SETTINGS} if asf else {})},
+                  f, indent=1)
+    cmd = [sys.executable, "-m", "core", "train", config, "--job-dir", job, "--minutes", str(args.minutes)]
     if os.path.exists(os.path.join(job, "checkpoint.pt")):
         cmd.append("--resume")
     print(f"training   RFC-Implicit for {args.minutes:g} min in {job} ...", flush=True)
