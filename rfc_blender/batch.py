@@ -312,7 +312,9 @@ def _train_overrides(args):
         if not isinstance(settings, dict):
             raise BatchError("--settings: expected a JSON object of job config settings")
     if args.tiny:
-        settings = {**TINY, **{k: {**TINY.get(k, {}), **v} if isinstance(v, dict) else v for k, v in settings.items()}}
+        from rfc_blender.jobs import merged_settings
+
+        settings = merged_settings(TINY, settings)
     return settings or None
 
 

@@ -180,6 +180,13 @@ def job_config(clip_file, mode="implicit", explicit_bodies=(), preset="fast", mi
         env["explicit_bodies"] = list(explicit_bodies)
     budget = {"iterations": int(iterations)} if iterations else {"minutes": float(minutes)}
     cfg = {"clip": clip_file, "env": env, "ppo_preset": preset, "budget": budget, "seed": int(seed)}
+    return merged_settings(cfg, overrides)
+
+
+def merged_settings(base, overrides):
+    """Job config dict `base` with `overrides` (the same keys) on top, one level deep: a
+    section given in both keeps base's settings that overrides does not name."""
+    cfg = dict(base)
     for key, value in (overrides or {}).items():
         if isinstance(value, dict) and isinstance(cfg.get(key), dict):
             cfg[key] = {**cfg[key], **value}

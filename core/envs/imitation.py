@@ -120,8 +120,9 @@ class ImitationEnv:
         config's residual_log_std (if set) for the residual forces; played: the one once the
         clip has been played whole (residual_log_std_played, if set)."""
         cfg = self.config
-        res = cfg.residual_log_std_played if played and cfg.residual_log_std_played is not None else \
-            cfg.residual_log_std
+        res = cfg.residual_log_std
+        if played and cfg.residual_log_std_played is not None:
+            res = cfg.residual_log_std_played
         res = default if res is None else res
         return [float(default)] * self.nh + [float(res)] * self.residual.dim
 
