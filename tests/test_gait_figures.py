@@ -82,3 +82,15 @@ def test_clip_gait_of_cmu_walks_on_the_humanoid():
         assert abs(f["net_turn_rad_s"]) < 0.1
         assert 40 < f["stance_left_pct"] < 80 and 25 < f["stance_right_pct"] < 80
         assert f["foot_skating_m_s"] < 0.5
+
+
+def test_running_share_counts_the_time_spent_above_a_run_s_pace():
+    walk_then_run = circle_walk(frames=301, speed=1.2, radius=50.0)
+    q = walk_then_run["qpos"]
+    q[150:, 0] = q[150, 0] + 3.2 * np.arange(151) / 30.0  # from frame 150 on: 3.2 m/s straight ahead
+    q[150:, 1] = q[150, 1]
+    fig = gait_figures(walk_then_run)
+    assert fig["running_pct"] == pytest.approx(50.0, abs=4.0), "half the time, give or take the 1 s average"
+    assert gait_figures(circle_walk(speed=1.9))["running_pct"] == 0.0, "a brisk walk is no run"
+    restarted = circle_walk(speed=3.0, restart_at=150)
+    assert gait_figures(restarted)["running_pct"] == 100.0, "the restart's jump is not a sprint, and no gap"

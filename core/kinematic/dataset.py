@@ -9,7 +9,8 @@
 
 One humanoid is built from the first clip and reused for every clip; every other clip's
 skeleton must have the same joint names and offsets within `OFFSET_TOL_M` (else DatasetError).
-Clips shorter than past + future frames give no window (`Windows.skipped` lists them).
+Clips shorter than past + future frames give no window (`Windows.skipped` lists them), unless
+they loop (DataConfig.loop_short_clips, core.kinematic.loops).
 Heights are the clip's own (core.reference.clip_qpos, no floor lift): one dataset, one floor.
 """
 import dataclasses
@@ -23,6 +24,7 @@ import numpy as np
 from ..config_util import ConfigError
 from ..humanoid import fit_limits_to_qpos
 from ..humanoid.config import HumanoidConfig
+from .loops import loop_clip
 from .poses import PoseLayout, features
 
 OFFSET_TOL_M = 1e-3
@@ -62,6 +64,12 @@ class DataConfig:
     """Put every clip's hinge angles on the whole turn of the humanoid's range and widen the
     ranges to hold all clips (align_to_humanoid). Models trained before this (no such key)
     load their clips without it, as they saw them."""
+    loop_short_clips: bool = False
+    """A training clip shorter than past + future (it gives no window) is extended by
+    repeating its best cycle (core.kinematic.loops) to past + future + 1 s, so it gives one
+    second's worth of windows: a run of one or two strides becomes something the model can
+    forecast. A clip that is not cyclic stays skipped. Only training windows loop; held-out
+    clips, episode starts and synthesis use the clips as they are."""
 
 
 def expand_clips(patterns):
@@ -269,13 +277,20 @@ class Windows:
     offset: np.ndarray
     length: int
     skipped: list
+    looped: dict = dataclasses.field(default_factory=dict)
+    """{clip name: core.kinematic.loops.Seam} of the short clips extended by their cycle."""
 
     @classmethod
-    def from_clips(cls, data, clip_indices, past, future, stride=1):
+    def from_clips(cls, data, clip_indices, past, future, stride=1, loop_short=False):
+        """loop_short: extend a clip shorter than past + future by its cycle (DataConfig.loop_short_clips)."""
         length = past + future
-        chunks, starts, clips, offsets, skipped, base = [], [], [], [], [], 0
+        chunks, starts, clips, offsets, skipped, looped, base = [], [], [], [], [], {}, 0
         for i in clip_indices:
             f = data.feats[i]
+            if loop_short and f.shape[0] < length:
+                q, seam = loop_clip(data.qpos[i], data.fps, length + int(round(data.fps)))
+                if seam is not None:
+                    f, looped[data.names[i]] = features(q, data.fps).astype(np.float32), seam
             n = f.shape[0] - length + 1
             if n <= 0:
                 skipped.append(data.names[i])
@@ -289,7 +304,7 @@ class Windows:
         if not chunks:
             raise DatasetError(f"no clip is long enough for a {length}-frame window ({past} past + {future} future)")
         return cls(np.concatenate(chunks), np.concatenate(starts), np.concatenate(clips),
-                   np.concatenate(offsets), length, skipped)
+                   np.concatenate(offsets), length, skipped, looped)
 
     def __len__(self):
         return len(self.starts)

@@ -88,7 +88,7 @@ def train_kinematic(job, budget, job_dir, resume=False, on_iteration=None, stop_
             data = data or load_clips(d.clips, d.asf, d.fps, repair=d.repair, align=d.align_hinges)
             train_idx, test_idx = split_clips(data.names, d)
             norm = Normalizer.fit(data.feats[i] for i in train_idx)
-            train_w = Windows.from_clips(data, train_idx, d.past, d.future, d.stride)
+            train_w = Windows.from_clips(data, train_idx, d.past, d.future, d.stride, loop_short=d.loop_short_clips)
             train_w.frames = norm.encode(train_w.frames).astype(np.float32)
             test_batch = _test_batch(data, test_idx, d, norm)
             dim = data.layout.dim
@@ -97,7 +97,9 @@ def train_kinematic(job, budget, job_dir, resume=False, on_iteration=None, stop_
             info = {"dim": dim, "n_hinges": data.layout.n_hinges, "nq": data.layout.nq, "signature": data.signature,
                     "train_clips": [data.names[i] for i in train_idx], "test_clips": [data.names[i] for i in test_idx],
                     "test_paths": [str(data.paths[i]) for i in test_idx], "train_windows": len(train_w),
-                    "skipped_short": train_w.skipped, "humanoid": data.humanoid.summary()["preset"]}
+                    "skipped_short": train_w.skipped,
+                    "looped_short": {n: seam.to_dict() for n, seam in train_w.looped.items()},
+                    "humanoid": data.humanoid.summary()["preset"]}
             if saved is not None:
                 model.load_state_dict(saved["model"])
                 opt.load_state_dict(saved["optim"])

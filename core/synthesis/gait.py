@@ -23,8 +23,13 @@ STANCE_HEIGHT_M = 0.02
 """A foot within this height of the floor stands on it (as core.evaluate.CONTACT_HEIGHT_M). On
 CMU walks 1, 2 and 3 cm give stance 50 / 60 / 70 % and skating 0.24 / 0.35 / 0.60 m/s: a
 looser ruler counts a foot coming down or rolling off as standing."""
+RUN_SPEED_M_S = 2.2
+"""A stretch is running when the root's speed averaged over RUN_WINDOW_S is above this: the CMU
+locomotion walks average 0.5-1.9 m/s per clip (the fastest, 38_03, jogs in a tight turn), its
+runs 2.95-3.35."""
+RUN_WINDOW_S = 1.0
 FIGURES = ("speed_m_s", "net_turn_rad_s", "yaw_rate_rad_s", "foot_skating_m_s", "stance_left_pct",
-           "stance_right_pct")
+           "stance_right_pct", "running_pct")
 
 
 def moving_pairs(frames, restart_frames):
@@ -59,19 +64,32 @@ def root_speeds(qpos, fps):
     return np.linalg.norm(np.diff(np.asarray(qpos)[:, :2], axis=0), axis=1) * fps
 
 
+def running_share(speed, ok, fps):
+    """% of the moving frame pairs (`ok` (F - 1,) bool) whose root speed (F - 1,) m/s, averaged
+    over RUN_WINDOW_S around them (moving pairs only), is above RUN_SPEED_M_S."""
+    width = max(1, int(round(RUN_WINDOW_S * fps)))
+    kernel = np.ones(width)
+    total = np.convolve(np.where(ok, speed, 0.0), kernel, mode="same")
+    count = np.convolve(ok.astype(float), kernel, mode="same")
+    mean = total / np.maximum(count, 1.0)
+    return float(100.0 * (mean[ok] > RUN_SPEED_M_S).mean())
+
+
 def gait_figures(run):
     """{FIGURES} of a synthesis result (or a clip's `clip_run`).
 
     speed: mean horizontal root speed; net_turn: signed mean turning (+ is to the left, about
     world z); yaw_rate: median |turning| per frame pair (jitter shows here, not in the net);
     foot_skating: mean horizontal speed of a foot that stands in both frames; stance_left /
-    right_pct: % of frames each foot stands (the feet found by name, else the first is "left").
+    right_pct: % of frames each foot stands (the feet found by name, else the first is "left");
+    running_pct: % of the time spent running (running_share).
     """
     qpos, fps = run["qpos"], float(run["fps"])
     ok = moving_pairs(qpos.shape[0], run.get("restart_frames", ()))
     if not ok.any():
         return dict.fromkeys(FIGURES, 0.0)
-    speed = root_speeds(qpos, fps)[ok]
+    all_speeds = root_speeds(qpos, fps)
+    speed = all_speeds[ok]
     # The twist about world z: well defined whatever the root frame's axes are (Bandai's x
     # points up the spine), as long as the body is not upside down.
     quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
@@ -86,7 +104,8 @@ def gait_figures(run):
     right = sides.index("right") if "right" in sides else min(1, len(pct) - 1)
     return {"speed_m_s": float(speed.mean()), "net_turn_rad_s": float(turn.mean()),
             "yaw_rate_rad_s": float(np.median(np.abs(turn))), "foot_skating_m_s": skate,
-            "stance_left_pct": float(pct[left]), "stance_right_pct": float(pct[right])}
+            "stance_left_pct": float(pct[left]), "stance_right_pct": float(pct[right]),
+            "running_pct": running_share(all_speeds, ok, fps)}
 
 
 def clip_run(humanoid, qpos, fps):
