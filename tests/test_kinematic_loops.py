@@ -98,3 +98,25 @@ def test_the_cmu_runs_loop_at_their_stride_and_pace():
         pace = np.linalg.norm(mine[:, lay.vel][:, :2], axis=1).mean()
         own = np.linalg.norm(data.feats[i][:, lay.vel][:, :2], axis=1).mean()
         assert abs(pace - own) / own < 0.1, (name, pace, own)
+
+
+def test_a_cvae_job_with_loop_short_clips_trains_on_the_run_and_says_so(tmp_path):
+    from core.config_util import from_dict
+    from core.jobs import Budget
+    from core.kinematic.models import KinematicJobConfig, load_forecaster
+    from core.kinematic.train import train_kinematic
+    from kinematic_fixtures import TINY_NETS
+
+    names = ["35_02", "35_03", "35_17", "35_04"]  # 35_17: a 41-frame run; 35_04 held out
+    clips = [str(mocap(f"cmu_locomotion/{n}.bvh")) for n in names]
+    data = load_clips(clips)
+    jobs = {}
+    for loop in (False, True):
+        job = from_dict(KinematicJobConfig, {"model": "cvae", "cvae": TINY_NETS["cvae"], "steps_per_iteration": 2,
+                                             "data": {"clips": clips, "test_clips": ["35_04.bvh"],
+                                                      "loop_short_clips": loop}})
+        train_kinematic(job, Budget(iterations=1), tmp_path / str(loop), data=data)
+        jobs[loop] = load_forecaster(tmp_path / str(loop)).meta
+    assert jobs[False]["skipped_short"] == ["35_17.bvh"] and not jobs[False]["looped_short"]
+    assert jobs[True]["skipped_short"] == [] and list(jobs[True]["looped_short"]) == ["35_17.bvh"]
+    assert jobs[True]["train_windows"] == jobs[False]["train_windows"] + 31

@@ -13,7 +13,9 @@
 # When $LIVE has no kinematic model (a new machine), it is restored from this folder's
 # snapshot, and the control policy resumes from the snapshot's checkpoint; with no snapshot
 # at all both stages start from scratch. Budgets are totals over every resume:
-# KINEMATIC_MINUTES (CVAE, default 10) and CONTROL_MINUTES (default 600).
+# KINEMATIC_MINUTES (CVAE, default 10) and CONTROL_MINUTES (default 600). MODEL_DIR trains
+# another folder of the same layout (a candidate) in $LIVE = ../rfc_jobs/<its name>; INIT_FROM
+# starts its control job from another job's best policy.
 # Training runs with one sampling worker in a session of its own at autogroup nice 19 (and
 # nice 10), so it takes only the CPU nothing else wants. Linux shares the CPU between sessions
 # (autogroups) before it looks at a process's nice: at plain nice 10, or even SCHED_IDLE, in the
@@ -21,9 +23,13 @@
 # own session), measured: its 2 workers ran at 49 % each, the background training at 84 %.
 set -euo pipefail
 
-HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-REPO="$(cd "$HERE/../.." && pwd)"
-LIVE="${LIVE:-$(dirname "$REPO")/rfc_jobs/cmu_locomotion}"
+SCRIPT_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+REPO="$(cd "$SCRIPT_DIR/../.." && pwd)"
+# MODEL_DIR: another synthesizer folder trained the same way (a candidate, candidates/*/README.md)
+HERE="$(cd "${MODEL_DIR:-$SCRIPT_DIR}" && pwd)"
+LIVE="${LIVE:-$(dirname "$REPO")/rfc_jobs/$(basename "$HERE")}"
+# INIT_FROM: a control job whose best policy a new control job starts from (a warm start)
+INIT_FROM="${INIT_FROM:-}"
 PY="${PY:-$REPO/.venv/bin/python}"
 MOCAP="${MOCAP:-$(dirname "$REPO")/shared/mocap/cmu_locomotion}"
 KINEMATIC_MINUTES="${KINEMATIC_MINUTES:-10}"
@@ -65,7 +71,8 @@ train() {
     core train-dual --resume --job-dir "$LIVE/control" --minutes "$CONTROL_MINUTES"
   else
     # a relative "kinematic" in the config is from the job folder: ../kinematic
-    core train-dual "$HERE/control_config.json" --job-dir "$LIVE/control" --minutes "$CONTROL_MINUTES"
+    core train-dual "$HERE/control_config.json" --job-dir "$LIVE/control" --minutes "$CONTROL_MINUTES" \
+      ${INIT_FROM:+--init-from "$INIT_FROM" --init-policy best}
   fi
 }
 
@@ -88,7 +95,7 @@ case "${1:-}" in
   restore) restore ;;
   start)
     restore  # in the foreground, so that missing clips are an error here, not in the log
-    setsid nohup "$0" run >>"$LIVE/train.log" 2>&1 </dev/null &
+    setsid nohup env MODEL_DIR="$HERE" LIVE="$LIVE" INIT_FROM="$INIT_FROM" "$0" run >>"$LIVE/train.log" 2>&1 </dev/null &
     echo $! >"$LIVE/train.pid"
     echo "training in the background: pid $(cat "$LIVE/train.pid"), log $LIVE/train.log" ;;
   snapshot) snapshot ;;
@@ -96,5 +103,5 @@ case "${1:-}" in
     for stage in kinematic control; do
       echo "== $stage"; tail -n 1 "$LIVE/$stage/progress.jsonl" 2>/dev/null | cut -c1-300 || true
     done ;;
-  *) sed -n 2,21p "$0"; exit 2 ;;
+  *) sed -n 2,24p "$0"; exit 2 ;;
 esac
