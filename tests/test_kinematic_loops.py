@@ -120,3 +120,28 @@ def test_a_cvae_job_with_loop_short_clips_trains_on_the_run_and_says_so(tmp_path
     assert jobs[False]["skipped_short"] == ["35_17.bvh"] and not jobs[False]["looped_short"]
     assert jobs[True]["skipped_short"] == [] and list(jobs[True]["looped_short"]) == ["35_17.bvh"]
     assert jobs[True]["train_windows"] == jobs[False]["train_windows"] + 31
+
+
+def test_new_cli_jobs_loop_short_clips_and_saved_ones_resume_as_they_were(tmp_path):
+    import argparse
+    import json
+
+    from core.commands.train_kinematic import raw_config
+
+    clip = str(mocap("cmu_locomotion/35_17.bvh"))
+    args = dict(clips=[clip], asf=None, config=None, model=None, seed=None, threads=None, steps_per_iteration=None,
+                minutes=1.0, iterations=None, windows=None)
+    new = tmp_path / "new"
+    assert raw_config(argparse.Namespace(**args, job_dir=str(new), resume=False))["data"]["loop_short_clips"] is True
+    given = tmp_path / "given.json"  # the add-on's stage config: written once, given again on every resume
+    given.write_text(json.dumps({"data": {"clips": [clip]}}))
+    for made_with, job in ((True, tmp_path / "made_now"), (False, tmp_path / "made_before")):
+        job.mkdir()
+        saved = {"data": {"clips": [clip], **({"loop_short_clips": True} if made_with else {})}}
+        (job / "config.json").write_text(json.dumps(saved))
+        resumed = raw_config(argparse.Namespace(**dict(args, config=str(given)), job_dir=str(job), resume=True))
+        assert resumed["data"]["loop_short_clips"] is made_with
+    off = tmp_path / "off.json"
+    off.write_text(json.dumps({"data": {"clips": [clip], "loop_short_clips": False}}))
+    assert raw_config(argparse.Namespace(**dict(args, config=str(off)), job_dir=str(new), resume=False))["data"][
+        "loop_short_clips"] is False

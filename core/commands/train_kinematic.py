@@ -24,6 +24,20 @@ def add_parser(subparsers):
     p.add_argument("--quiet", action="store_true", help="no progress lines on stdout")
 
 
+def saved_loop_setting(saved_config):
+    """data.loop_short_clips for a job resumed with a config that does not say: what the job
+    was made with. New jobs learn from short cyclic clips (a 1.3 s run gives no 3 s window
+    otherwise; on the CMU locomotion set the held-out MAE / FAE went 0.809 / 1.008 -> 0.678 /
+    0.797); a job saved before the setting existed trained without it."""
+    if not os.path.exists(saved_config):
+        return True
+    with open(saved_config) as f:
+        try:
+            return bool(json.load(f).get("data", {}).get("loop_short_clips", False))
+        except json.JSONDecodeError:
+            return False  # the resume itself reports the damaged file
+
+
 def raw_config(args):
     from ..cli import CommandError
     from ..kinematic.dataset import expand_clips
@@ -47,6 +61,8 @@ def raw_config(args):
         data["asf"] = os.path.abspath(args.asf)
     if not data.get("clips"):
         raise CommandError("give --clips FILES_OR_GLOBS (or a --config with data.clips, or --resume in a job)")
+    if "loop_short_clips" not in data:
+        data["loop_short_clips"] = saved_loop_setting(saved) if args.resume else True
     raw["data"] = data
     for key, value in (("model", args.model), ("seed", args.seed), ("num_threads", args.threads),
                        ("steps_per_iteration", args.steps_per_iteration)):

@@ -69,7 +69,9 @@ class DataConfig:
     repeating its best cycle (core.kinematic.loops) to past + future + 1 s, so it gives one
     second's worth of windows: a run of one or two strides becomes something the model can
     forecast. A clip that is not cyclic stays skipped. Only training windows loop; held-out
-    clips, episode starts and synthesis use the clips as they are."""
+    clips, episode starts and synthesis use the clips as they are. New `train-kinematic` jobs
+    (and so the add-on's synthesizers) turn it on; off here so that a job saved before it
+    resumes as it was made."""
 
 
 def expand_clips(patterns):
