@@ -91,6 +91,8 @@ def test_running_share_counts_the_time_spent_above_a_run_s_pace():
     q[150:, 1] = q[150, 1]
     fig = gait_figures(walk_then_run)
     assert fig["running_pct"] == pytest.approx(50.0, abs=4.0), "half the time, give or take the 1 s average"
+    assert fig["walk_speed_m_s"] == pytest.approx(1.2, rel=0.02), "the walk's own pace, the run left out"
     assert gait_figures(circle_walk(speed=1.9))["running_pct"] == 0.0, "a brisk walk is no run"
     restarted = circle_walk(speed=3.0, restart_at=150)
     assert gait_figures(restarted)["running_pct"] == 100.0, "the restart's jump is not a sprint, and no gap"
+    assert gait_figures(restarted)["walk_speed_m_s"] == 0.0, "no walking at all"

@@ -29,7 +29,7 @@ locomotion walks average 0.5-1.9 m/s per clip (the fastest, 38_03, jogs in a tig
 runs 2.95-3.35."""
 RUN_WINDOW_S = 1.0
 FIGURES = ("speed_m_s", "net_turn_rad_s", "yaw_rate_rad_s", "foot_skating_m_s", "stance_left_pct",
-           "stance_right_pct", "running_pct")
+           "stance_right_pct", "running_pct", "walk_speed_m_s")
 
 
 def moving_pairs(frames, restart_frames):
@@ -64,15 +64,14 @@ def root_speeds(qpos, fps):
     return np.linalg.norm(np.diff(np.asarray(qpos)[:, :2], axis=0), axis=1) * fps
 
 
-def running_share(speed, ok, fps):
-    """% of the moving frame pairs (`ok` (F - 1,) bool) whose root speed (F - 1,) m/s, averaged
-    over RUN_WINDOW_S around them (moving pairs only), is above RUN_SPEED_M_S."""
+def running_pairs(speed, ok, fps):
+    """(F - 1,) bool: frame pair k is running, its root speed (F - 1,) m/s averaged over
+    RUN_WINDOW_S around it (moving pairs `ok` only) above RUN_SPEED_M_S."""
     width = max(1, int(round(RUN_WINDOW_S * fps)))
     kernel = np.ones(width)
     total = np.convolve(np.where(ok, speed, 0.0), kernel, mode="same")
     count = np.convolve(ok.astype(float), kernel, mode="same")
-    mean = total / np.maximum(count, 1.0)
-    return float(100.0 * (mean[ok] > RUN_SPEED_M_S).mean())
+    return total / np.maximum(count, 1.0) > RUN_SPEED_M_S
 
 
 def gait_figures(run):
@@ -82,7 +81,8 @@ def gait_figures(run):
     world z); yaw_rate: median |turning| per frame pair (jitter shows here, not in the net);
     foot_skating: mean horizontal speed of a foot that stands in both frames; stance_left /
     right_pct: % of frames each foot stands (the feet found by name, else the first is "left");
-    running_pct: % of the time spent running (running_share).
+    running_pct: % of the time spent running (running_pairs); walk_speed: the mean speed of the
+    rest (0 when it runs throughout), the figure to hold against the walks'.
     """
     qpos, fps = run["qpos"], float(run["fps"])
     ok = moving_pairs(qpos.shape[0], run.get("restart_frames", ()))
@@ -90,6 +90,7 @@ def gait_figures(run):
         return dict.fromkeys(FIGURES, 0.0)
     all_speeds = root_speeds(qpos, fps)
     speed = all_speeds[ok]
+    running = running_pairs(all_speeds, ok, fps)[ok]
     # The twist about world z: well defined whatever the root frame's axes are (Bandai's x
     # points up the spine), as long as the body is not upside down.
     quat = qpos[:, 3:7] / np.linalg.norm(qpos[:, 3:7], axis=1, keepdims=True)
@@ -105,7 +106,8 @@ def gait_figures(run):
     return {"speed_m_s": float(speed.mean()), "net_turn_rad_s": float(turn.mean()),
             "yaw_rate_rad_s": float(np.median(np.abs(turn))), "foot_skating_m_s": skate,
             "stance_left_pct": float(pct[left]), "stance_right_pct": float(pct[right]),
-            "running_pct": running_share(all_speeds, ok, fps)}
+            "running_pct": float(100.0 * running.mean()),
+            "walk_speed_m_s": float(speed[~running].mean()) if (~running).any() else 0.0}
 
 
 def clip_run(humanoid, qpos, fps):
