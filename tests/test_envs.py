@@ -54,6 +54,9 @@ def test_presets_and_unknown_keys():
     assert reward_config("ballet-paper") == RewardConfig()  # the paper's weights are the dataclass defaults
     ballet = reward_config("ballet")
     assert ballet.w_root_xy == 0.1
+    # ... and tells a dancer 5 cm off her mark from one on it (k 10 gave 0.98 there, 0.90 at 10 cm)
+    off_5cm, off_10cm = (R.root_xy_term(np.array([[d, 0.0]]), np.zeros((1, 2)), ballet.k_root_xy)[0] for d in (0.05, 0.1))
+    assert off_5cm < 0.8 and off_10cm < 0.4
     # The ballet residual regularizer still tells 200 N from 300 N (the paper's k=1 is ~0 at both):
     at_200n, at_300n = (R.residual_term(np.array([[f / 100.0, 0, 0]]), ballet.k_residual)[0] for f in (200, 300))
     assert at_200n > 0.6 and at_200n - at_300n > 0.1

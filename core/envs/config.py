@@ -108,7 +108,19 @@ REWARD_PRESETS = {
     # At 1.2 M samples (session 9, side by side), 0.3 against 0.15: 05_06 114 f, 132 mm, 16 %
     # against 120 f, 112 mm, 32 %; 35_17 whole in both, 80 mm, 33 % against 81 mm, 46 %. Half
     # the residual force for a little tracking: 0.15 stays (a clip that plays whole comes first).
-    "ballet": dict(w_root_xy=0.1, w_residual=0.15, k_residual=0.1),
+    #
+    # k_root_xy 100 (session 14; 10 before, the term's default): exp(-10 d^2) is 0.90 at 10 cm
+    # off the mark, so the policies drifted 36-55 mm on average (the body's mean horizontal
+    # offset at 10 min, the largest part of world MPJPE beyond the root-relative one on 05_13,
+    # 90_05, 35_17 and the Bandai walk). At 100, 0.78 at 5 cm. 10 minutes on one core, seed 0,
+    # the best policy (world / root-relative mm, residual % of body weight), against the
+    # defaults of the same session and of session 13: Bandai walk 58 / 36, 14.1 % against
+    # 70 / 38, 13.0 and 63 / 39, 13.8; 05_13 60 / 49, 12.6 % against 67 / 45, 12.9 and 71 / 45,
+    # 12.3; 90_05 44 / 23, 13.5 % against 54 / 26, 15.0; 05_06 76 / 38, 18.1 % against
+    # 80 / 39, 15.8 and 90 / 42, 14.1; 02_01 26 / 10, 13.0 % against 31 / 8, 13.0; 35_17 49 / 18,
+    # 55 % against 53 / 20, 46 and 99 / 60, 37. Less world error on every clip, the residual
+    # force mixed (more on 05_06 and the run).
+    "ballet": dict(w_root_xy=0.1, k_root_xy=100.0, w_residual=0.15, k_residual=0.1),
     "ballet-paper": {},
     # Dual-policy control (ours, measured on Bandai locomotion): the paper's weights plus the
     # forecast's path on the floor and its heading (without them the humanoid lagged 0.6 m
