@@ -52,8 +52,8 @@ class Seam:
 
 
 def find_seam(feats, fps, min_period_s=MIN_PERIOD_S):
-    """The best seam (Seam) of features (F, D), or None when the clip is shorter than two of
-    the shortest cycles' worth of frames. Frames 1..F-2 are candidates (three-frame match)."""
+    """The best seam (Seam) of features (F, D), or None when the clip is shorter than the
+    shortest cycle and the three frames of a match. Frames 1..F-2 are candidates."""
     f = np.asarray(feats, float)
     n = f.shape[0]
     period = int(np.ceil(min_period_s * fps))
@@ -62,15 +62,15 @@ def find_seam(feats, fps, min_period_s=MIN_PERIOD_S):
     z = (f - f.mean(axis=0)) / np.maximum(f.std(axis=0), 1e-3)
     ctx = np.concatenate([z[:-2], z[1:-1], z[2:]], axis=1)  # (n-2, 3D): frames k-1, k, k+1 for k = 1..n-2
     sq = (ctx ** 2).sum(axis=1)
-    dist = sq[:, None] + sq[None, :] - 2.0 * ctx @ ctx.T  # (n-2, n-2) squared distances
+    rms = np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2.0 * ctx @ ctx.T, 0.0) / ctx.shape[1])  # (n-2, n-2)
     i, j = np.meshgrid(np.arange(n - 2), np.arange(n - 2), indexing="ij")
-    dist[j - i < period] = np.inf
-    a, b = np.unravel_index(np.argmin(dist), dist.shape)
-    if not np.isfinite(dist[a, b]):
+    candidates = np.where(j - i >= period, rms, np.inf)
+    a, b = np.unravel_index(np.argmin(candidates), candidates.shape)
+    if not np.isfinite(candidates[a, b]):
         return None
-    rms = np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2.0 * ctx @ ctx.T, 0.0) / ctx.shape[1])
     farthest = float(rms[a, a:b + 1].max())  # how far the pose goes from frame i within the cycle
-    return Seam(start=int(a) + 1, stop=int(b) + 1, error=float(rms[a, b]), ratio=float(rms[a, b]) / max(farthest, 1e-9))
+    error = float(rms[a, b])
+    return Seam(start=int(a) + 1, stop=int(b) + 1, error=error, ratio=error / max(farthest, 1e-9))
 
 
 def loop_clip(qpos, fps, min_frames, min_period_s=MIN_PERIOD_S, max_ratio=MAX_SEAM_RATIO):
