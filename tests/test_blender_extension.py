@@ -43,6 +43,7 @@ def test_zip_ships_addon_and_engine_only(built_zip):
         assert f"models/cmu_locomotion/{n}" in shipped, n
     assert not [n for n in names if n.lower().endswith((".bvh", ".amc", ".asf"))], "no mocap files ship"
     assert not [n for n in shipped if "checkpoint" in n], "resume state stays in the repository"
+    assert not [n for n in shipped if n.startswith("models/candidates/")], "synthesizers in training stay out"
     proc = extension_cli("validate", built_zip)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 

@@ -173,6 +173,24 @@ def test_train_sh_restores_live_clips_from_the_shared_mocap(tmp_path):
     assert not (tmp_path / "live" / "clips.npz").exists(), "live jobs train on the mocap files"
 
 
+def test_train_sh_restores_a_candidate_folder_beside_the_shipped_one(tmp_path):
+    """MODEL_DIR: a synthesizer still training (models/candidates/*) restores and resumes the
+    same way, from its own folder; the panel does not list it as a bundled synthesizer."""
+    from rfc_blender.bundled import synthesizers
+
+    candidate = ROOT / "models" / "candidates" / "cmu_locomotion_runs"
+    (tmp_path / "mocap").mkdir()
+    (tmp_path / "mocap" / "35_01.bvh").write_text("HIERARCHY\n")
+    env = {"PATH": "/usr/bin:/bin", "LIVE": str(tmp_path / "live"), "MOCAP": str(tmp_path / "mocap"),
+           "MODEL_DIR": str(candidate)}
+    proc = subprocess.run(["bash", MODEL / "train.sh", "restore"], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "live" / "control" / "checkpoint.pt").exists()
+    kinematic = json.loads((tmp_path / "live" / "kinematic" / "config.json").read_text())
+    assert kinematic["data"]["loop_short_clips"] is True
+    assert list(synthesizers()) == ["cmu_locomotion"]
+
+
 def test_snapshot_of_a_training_job_moves_resumes_and_plays(tmp_path):
     live = tmp_path / "live"
     (live / "clips").mkdir(parents=True)
