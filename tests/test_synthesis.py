@@ -267,3 +267,61 @@ def test_synthesize_cli_steers_or_plays_one_draw_and_refuses_bad_values(dual_job
         out = tmp_path / "bad.npz"
         proc = core("synthesize", dual_job, "--seconds", 1, "--out", out, *flags)
         assert proc.returncode != 0 and message in proc.stderr and not out.exists(), proc.stderr
+
+
+def test_a_dual_job_evaluates_several_seeds_and_moves_its_residual_weight_with_them(dual_job, tmp_path):
+    """evaluation.seeds: every evaluation plays each seed and pools them (falls summed, figures
+    averaged, each seed's own kept); reward.w_residual_max: the weight each evaluation trained
+    at follows the curriculum's rule (up after one with no fall leaning on more than the
+    target, down otherwise), starting from the preset's."""
+    from core.jobs.evals import read_evals
+
+    cfg = json.loads((dual_job / "config.json").read_text())
+    cfg["kinematic"] = str(dual_job / cfg["kinematic"]) if not cfg["kinematic"].startswith("/") else cfg["kinematic"]
+    cfg.update(reward={"w_residual_max": 0.4, "residual_target": 0.0, "residual_step": 0.1},
+               evaluation={"interval_s": 1e-9, "seconds": 1.0, "seeds": [0, 3]})
+    cfg.pop("budget")
+    (tmp_path / "c.json").write_text(json.dumps(cfg))
+    proc = core("train-dual", tmp_path / "c.json", "--job-dir", tmp_path / "job", "--iterations", 3, "--envs", 4,
+                "--threads", 1, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    records = read_evals(tmp_path / "job")
+    assert len(records) == 3
+    weight = 0.15  # the dual preset's w_residual
+    for r in records:
+        assert r["seeds"] == [0, 3] and [s["seed"] for s in r["per_seed"]] == [0, 3]
+        assert r["falls"] == sum(s["falls"] for s in r["per_seed"]) and r["success"] == (r["falls"] == 0)
+        assert r["seconds"] == pytest.approx(2.0, abs=0.1)  # two plays of 1 s
+        assert r["residual_force_mean_n"] == pytest.approx(np.mean([s["residual_force_mean_n"] for s in r["per_seed"]]),
+                                                          abs=0.06)
+        assert 0 < r["residual_force_body_weight_ratio"] < 5
+        assert r["residual_weight"] == pytest.approx(weight)
+        weight = min(0.4, weight + 0.1) if r["success"] else max(0.15, weight - 0.1)
+
+
+def test_pooled_figures_add_counts_and_average_rates():
+    from core.synthesis.gait_eval import pooled_figures
+
+    a = {"seconds": 10.0, "frames": 301, "falls": 1, "flights": 0, "blowups": 0, "residual_force_mean_n": 100.0,
+         "speed_m_s": 1.0, "running_pct": 0.0, "wall_s": 1.0, "realtime_factor": 10.0, "distance_m": 10.0}
+    b = {**a, "falls": 0, "residual_force_mean_n": 300.0, "speed_m_s": 3.0, "running_pct": 100.0, "wall_s": 3.0}
+    pooled = pooled_figures([a, b], [0, 1])
+    assert pooled["falls"] == 1 and pooled["seconds"] == 20.0 and pooled["frames"] == 602 and not pooled["success"]
+    assert pooled["residual_force_mean_n"] == 200.0 and pooled["speed_m_s"] == 2.0 and pooled["running_pct"] == 50.0
+    assert pooled["realtime_factor"] == 5.0  # 20 s played in 4 s
+    assert pooled["per_seed"][1] == {"seed": 1, "falls": 0, "residual_force_mean_n": 300.0, "running_pct": 100.0}
+    assert pooled_figures([b], [7])["success"]
+
+
+def test_dual_evaluation_settings_are_checked():
+    from core.config_util import ConfigError
+    from core.synthesis.gait_eval import GaitEvaluationConfig
+    from core.synthesis.job import resolve_dual
+
+    assert GaitEvaluationConfig(seed=4).played_seeds() == [4]
+    assert GaitEvaluationConfig(seeds=[0, 1]).played_seeds() == [0, 1]
+    for bad in ([], [0.5], "0", [True]):
+        with pytest.raises(ConfigError, match="evaluation.seeds"):
+            GaitEvaluationConfig(seeds=bad)
+    with pytest.raises(ConfigError, match="needs evaluation.interval_s > 0"):
+        resolve_dual({"kinematic": "k", "reward": {"w_residual_max": 0.4}, "evaluation": {"interval_s": 0}})

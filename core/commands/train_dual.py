@@ -33,6 +33,7 @@ def add_parser(subparsers):
 def run(args):
     from ..cli import CommandError
     from ..jobs import run_training
+    from ..jobs.curriculum import ResidualCurriculum
     from ..jobs.files import read_json, write_json
     from ..synthesis.gait_eval import gait_evaluator, gait_quality_key
     from ..synthesis.job import build_dual, dual_env_shards, resolve_dual
@@ -80,7 +81,8 @@ def run(args):
                           job_config=job.identity(), on_iteration=on_iteration, sampler=job.sampler,
                           init_from=args.init_from, init_policy=args.init_policy,
                           evaluate=gait_evaluator(job, problem, job.evaluation),
-                          eval_interval_s=job.evaluation.interval_s, eval_key=gait_quality_key)
+                          eval_interval_s=job.evaluation.interval_s, eval_key=gait_quality_key,
+                          curriculum=ResidualCurriculum.of_reward(job.reward))
     if not args.quiet:
         print(f"{result.state}: {result.iteration} iterations, {result.samples} samples, {result.elapsed_s:.0f} s")
     return 0

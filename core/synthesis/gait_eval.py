@@ -16,6 +16,11 @@ toward the data's speed (core.synthesis.steering), as synthesis does by default,
 with a fixed seed: every evaluation of a job sees the same forecasts' random streams, so two
 policies are compared on the same draws. Falls are counts of rare events: a 120 s play tells
 a policy that falls every 10 s from one that falls every 30 s, not finer.
+
+`evaluation.seeds` plays several seeds (each `seconds`) and pools them (pooled_figures): a
+synthesizer that can run is judged from a run start as well as a walk start (the bundled
+set: seed 0 starts from a walk, seed 1 from a run), so its best policy and its residual
+curriculum (reward.w_residual_max, core.jobs.curriculum) see the runs' residual force too.
 """
 import dataclasses
 
@@ -35,27 +40,63 @@ class GaitEvaluationConfig(EvaluationConfig):
     """Simulated seconds of synthesis per evaluation."""
     seed: int = 0
     """Seed of the evaluation's synthesis (forecasts, action noise, restarts)."""
+    seeds: tuple[int, ...] | None = None
+    """Seeds to play, `seconds` each, pooled (pooled_figures); None: [seed]."""
 
     def __post_init__(self):
         super().__post_init__()
         if not self.seconds > 0:
             raise ConfigError(f"evaluation.seconds must be > 0, got {self.seconds!r}")
+        if self.seeds is not None:
+            if not (isinstance(self.seeds, (list, tuple)) and self.seeds
+                    and all(isinstance(s, int) and not isinstance(s, bool) for s in self.seeds)):
+                raise ConfigError(f"evaluation.seeds must be a non-empty list of whole numbers, got {self.seeds!r}")
+            self.seeds = tuple(self.seeds)
+
+    def played_seeds(self):
+        """The seeds one evaluation plays."""
+        return [self.seed] if self.seeds is None else list(self.seeds)
 
 
-def run_figures(run):
+def run_figures(run, mass_kg=None):
     """A synthesis result (synthesize()) -> its figures: falls (and what kind), residual force
-    (mean magnitude, N), the gait (core.synthesis.gait: speed m/s, turning rad/s, skating m/s,
-    stance %), speed against the wall clock, distance travelled (m, |dx| + |dy|)."""
-    from ..evaluate import residual_magnitudes
+    (mean magnitude, N; with `mass_kg`, the humanoid's, also as a fraction of its weight), the
+    gait (core.synthesis.gait: speed m/s, turning rad/s, skating m/s, stance %), speed against
+    the wall clock, distance travelled (m, |dx| + |dy|)."""
+    from ..evaluate import GRAVITY, residual_magnitudes
     from .gait import gait_figures
 
     seconds = (run["qpos"].shape[0] - 1) / run["fps"]
+    residual = float(residual_magnitudes(run).mean())
+    weight = {} if mass_kg is None else {"residual_force_body_weight_ratio": round(residual / (mass_kg * GRAVITY), 4)}
     return {"seconds": round(seconds, 3), "frames": int(run["qpos"].shape[0]), "falls": int(run["falls"]),
             "flights": int(run["flights"]), "blowups": int(run["blowups"]),
-            "residual_force_mean_n": round(float(residual_magnitudes(run).mean()), 1),
+            "residual_force_mean_n": round(residual, 1), **weight,
             **{k: round(v, 3) for k, v in gait_figures(run).items()},
             "wall_s": round(run["wall_s"], 2), "realtime_factor": round(run["realtime_factor"], 1),
             "distance_m": round(float(abs(run["qpos"][-1, :2] - run["qpos"][0, :2]).sum()), 2)}
+
+
+SUMMED_FIGURES = ("seconds", "frames", "falls", "flights", "blowups", "wall_s", "distance_m")
+"""Figures of several plays that add up; the others are averaged over the plays."""
+
+
+def pooled_figures(figures, seeds):
+    """run_figures of plays of equal length with `seeds` -> one record: counts and times
+    summed, rates and shares averaged; `success` (no fall in any play: what the residual
+    curriculum asks of a synthesizer before it pushes), `seeds`, and per seed its falls,
+    residual force (N) and running share (`per_seed`)."""
+    pooled = {}
+    for key in figures[0]:
+        values = [f[key] for f in figures]
+        total = sum(values)
+        pooled[key] = round(total, 3) if key in SUMMED_FIGURES else round(total / len(values), 4)
+    pooled["realtime_factor"] = round(pooled["seconds"] / pooled["wall_s"], 1) if pooled["wall_s"] > 0 else 0.0
+    pooled["success"] = pooled["falls"] == 0
+    pooled["seeds"] = list(seeds)
+    pooled["per_seed"] = [{"seed": s, "falls": f["falls"], "residual_force_mean_n": f["residual_force_mean_n"],
+                           "running_pct": f["running_pct"]} for s, f in zip(seeds, figures)]
+    return pooled
 
 
 def gait_quality_key(metrics):
@@ -64,12 +105,15 @@ def gait_quality_key(metrics):
 
 
 def gait_evaluator(job, problem, config):
-    """policy (InferencePolicy) -> run_figures of `config.seconds` of synthesis with it."""
+    """policy (InferencePolicy) -> pooled_figures of `config.seconds` of synthesis with it
+    from each of the config's seeds."""
     from .synthesize import Synthesizer, steering_for, synthesize
 
     steering = steering_for(problem)  # as synthesis plays it by default
+    seeds, mass = config.played_seeds(), problem.humanoid.mass_kg
 
     def evaluate(policy):
-        return run_figures(synthesize(Synthesizer(job, problem, policy, steering), config.seconds, seed=config.seed))
+        synth = Synthesizer(job, problem, policy, steering)
+        return pooled_figures([run_figures(synthesize(synth, config.seconds, seed=s), mass) for s in seeds], seeds)
 
     return evaluate

@@ -4,9 +4,12 @@ Config JSON (unknown keys are errors):
     {"kinematic": "jobs/cvae", "segments": 5, "env": {EnvConfig}, "reward_preset": "ballet-paper",
      "reward": {...}, "ppo_preset": "fast", "ppo": {...}, "budget": {...}, "seed": 0,
      "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null},
-     "evaluation": {"interval_s": 300, "seconds": 120, "seed": 0}}
+     "evaluation": {"interval_s": 300, "seconds": 120, "seed": 0, "seeds": [0, 1]}}
      (sampler: core.sampling; no section: one worker process per env.num_threads when 2 or
-     more. evaluation: core.synthesis.gait_eval, the synthesis played to keep the best policy)
+     more. evaluation: core.synthesis.gait_eval, the synthesis played to keep the best policy
+     and, with reward.w_residual_max, to move the residual weight: up by reward.residual_step
+     after an evaluation without a fall that leans on more than reward.residual_target of
+     body weight, down otherwise; core.jobs.curriculum)
 The clips, their skeleton and the train/test split are the kinematic model's. A relative
 `kinematic` is taken from the job folder and kept relative in its config.json, so a model
 folder holding both jobs (models/cmu_locomotion/) can move as a whole.
@@ -86,6 +89,9 @@ def resolve_dual(raw, saved=False, job_dir=None):
                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
                   sampler=sampler_from_config(raw.get("sampler"), env),
                   evaluation=from_dict(GaitEvaluationConfig, raw.get("evaluation") or {}, "evaluation"))
+    if job.reward.w_residual_max is not None and not job.evaluation.interval_s > 0:
+        raise ConfigError("reward.w_residual_max moves the residual weight after each evaluation: "
+                          "it needs evaluation.interval_s > 0")
     job.job_dir = os.path.abspath(job_dir) if job_dir else None
     return job
 

@@ -15,7 +15,8 @@
 # at all both stages start from scratch. Budgets are totals over every resume:
 # KINEMATIC_MINUTES (CVAE, default 10) and CONTROL_MINUTES (default 600). MODEL_DIR trains
 # another folder of the same layout (a candidate) in $LIVE = ../rfc_jobs/<its name>; INIT_FROM
-# starts its control job from another job's best policy.
+# starts its control job from another job's policy: its best (INIT_POLICY=best, the default)
+# or its last checkpoint's (INIT_POLICY=last).
 # Training runs with one sampling worker in a session of its own at autogroup nice 19 (and
 # nice 10), so it takes only the CPU nothing else wants. Linux shares the CPU between sessions
 # (autogroups) before it looks at a process's nice: at plain nice 10, or even SCHED_IDLE, in the
@@ -28,8 +29,9 @@ REPO="$(cd "$SCRIPT_DIR/../.." && pwd)"
 # MODEL_DIR: another synthesizer folder trained the same way (a candidate, candidates/*/README.md)
 HERE="$(cd "${MODEL_DIR:-$SCRIPT_DIR}" && pwd)"
 LIVE="${LIVE:-$(dirname "$REPO")/rfc_jobs/$(basename "$HERE")}"
-# INIT_FROM: a control job whose best policy a new control job starts from (a warm start)
+# INIT_FROM: a control job a new control job starts from (a warm start; INIT_POLICY: best or last)
 INIT_FROM="${INIT_FROM:-}"
+INIT_POLICY="${INIT_POLICY:-best}"
 PY="${PY:-$REPO/.venv/bin/python}"
 MOCAP="${MOCAP:-$(dirname "$REPO")/shared/mocap/cmu_locomotion}"
 KINEMATIC_MINUTES="${KINEMATIC_MINUTES:-10}"
@@ -72,7 +74,7 @@ train() {
   else
     # a relative "kinematic" in the config is from the job folder: ../kinematic
     core train-dual "$HERE/control_config.json" --job-dir "$LIVE/control" --minutes "$CONTROL_MINUTES" \
-      ${INIT_FROM:+--init-from "$INIT_FROM" --init-policy best}
+      ${INIT_FROM:+--init-from "$INIT_FROM" --init-policy "$INIT_POLICY"}
   fi
 }
 
@@ -95,7 +97,7 @@ case "${1:-}" in
   restore) restore ;;
   start)
     restore  # in the foreground, so that missing clips are an error here, not in the log
-    setsid nohup env MODEL_DIR="$HERE" LIVE="$LIVE" INIT_FROM="$INIT_FROM" "$0" run >>"$LIVE/train.log" 2>&1 </dev/null &
+    setsid nohup env MODEL_DIR="$HERE" LIVE="$LIVE" INIT_FROM="$INIT_FROM" INIT_POLICY="$INIT_POLICY" "$0" run >>"$LIVE/train.log" 2>&1 </dev/null &
     echo $! >"$LIVE/train.pid"
     echo "training in the background: pid $(cat "$LIVE/train.pid"), log $LIVE/train.log" ;;
   snapshot) snapshot ;;
