@@ -45,6 +45,13 @@ def test_gains_follow_the_papers_table(ballet):
         assert 50 <= act.forcerange[1] <= 200
 
 
+def test_torque_scale_multiplies_the_limits_and_leaves_the_gains(ballet):
+    base, strong = build(ballet).model, build(ballet, torque_scale=1.5).model
+    np.testing.assert_allclose(strong.actuator_forcerange, 1.5 * base.actuator_forcerange)
+    np.testing.assert_array_equal(strong.actuator_gainprm, base.actuator_gainprm)
+    assert strong.actuator("lfoot_h0").forcerange[1] == pytest.approx(150.0)  # the ankle: 100 N m x 1.5
+
+
 def test_mass_option_and_floor_contacts_only(ballet):
     hum = build(ballet, total_mass_kg=80.0)
     assert hum.mass_kg == pytest.approx(80.0)

@@ -1,5 +1,6 @@
 """Dual-policy control at tiny scale: a kinematic CVAE, a control policy tracking its
 forecasts, and synthesis of new motion that varies with the seed."""
+import dataclasses
 import json
 
 import numpy as np
@@ -325,3 +326,18 @@ def test_dual_evaluation_settings_are_checked():
             GaitEvaluationConfig(seeds=bad)
     with pytest.raises(ConfigError, match="needs evaluation.interval_s > 0"):
         resolve_dual({"kinematic": "k", "reward": {"w_residual_max": 0.4}, "evaluation": {"interval_s": 0}})
+
+
+def test_a_dual_job_scales_its_kinematic_models_humanoids_torque_limits(dual_job):
+    from core.config_util import ConfigError
+    from core.synthesis.job import build_dual, load_dual_job, resolve_dual
+
+    job = load_dual_job(dual_job)
+    assert job.torque_scale == 1.0  # a job saved before the setting: the limits it had
+    base = build_dual(job).humanoid
+    stronger = build_dual(dataclasses.replace(job, torque_scale=1.5)).humanoid
+    np.testing.assert_allclose(stronger.model.actuator_forcerange, 1.5 * base.model.actuator_forcerange)
+    assert stronger.spec.actuators[0].forcerange[1] == pytest.approx(1.5 * base.spec.actuators[0].forcerange[1])
+    for bad in (0, -1, "2", True, 11):
+        with pytest.raises(ConfigError, match="torque_scale"):
+            resolve_dual({"kinematic": "k", "torque_scale": bad})

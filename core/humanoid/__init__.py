@@ -139,3 +139,15 @@ def fit_limits_to_qpos(hum, qpos_list, margin):
                 changed = True
     if changed:
         hum.model = hum.spec.compile()
+
+
+def scale_torque_limits(hum, scale):
+    """Multiply every actuator's torque limit (N m) by `scale`, in the spec and the model (in
+    place; a humanoid built elsewhere, e.g. a kinematic model's, given a dual job's
+    torque_scale); scale 1: nothing changes."""
+    if scale == 1.0:
+        return hum
+    for act in hum.spec.actuators:
+        act.forcerange = np.asarray(act.forcerange, dtype=float) * scale
+    hum.model.actuator_forcerange[:] *= scale
+    return hum

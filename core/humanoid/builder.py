@@ -92,7 +92,7 @@ def build_spec(clip, config=None):
         bodies.append(body)
         if plan.parent < 0:
             body.add_freejoint(name=ROOT_JOINT)
-        kp, kd, torque = gains(plan.role, config.gain_scale)
+        kp, kd, torque = gains(plan.role, config.gain_scale, config.torque_scale)
         for k, (axis, name) in enumerate(zip(plan.hinge_axes, plan.hinge_names)):
             jnt = body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis)
             jnt.armature = 0.01

@@ -18,6 +18,8 @@ class HumanoidConfig:
     """BVH has no joint limits: a hinge's range is the clip's range widened by this margin."""
     gain_scale: float = 1.0
     """Multiplies every PD gain (kp and kd) of the paper's table."""
+    torque_scale: float = 1.0
+    """Multiplies every torque limit of the paper's table (core.humanoid.gains)."""
     self_collision: bool = False
     """Mocap often interpenetrates (hands on hips): only body-floor contacts by default."""
     foot_width_m: float = 0.09

@@ -10,7 +10,8 @@ TORQUE_LIMIT = {  # N m, within the paper's 50-200
 }
 
 
-def gains(role, scale=1.0):
-    """(kp, kd, torque limit) for a body role."""
+def gains(role, scale=1.0, torque_scale=1.0):
+    """(kp, kd, torque limit) for a body role: kp, kd (N m / rad, N m s / rad) times `scale`,
+    the limit (N m) times `torque_scale`."""
     kp = KP.get(role, 300) * scale
-    return kp, kp / 10.0, float(TORQUE_LIMIT.get(role, 100))
+    return kp, kp / 10.0, float(TORQUE_LIMIT.get(role, 100)) * torque_scale

@@ -39,7 +39,7 @@ with it, a Bandai dual policy turned left ~1.4 rad/s whatever its forecasts did;
 without it, 0.56 rad/s with no more falls (README). Saved jobs without the key had it (the
 paper's 6-D root wrench)."""
 TOP_KEYS = {"kinematic", "segments", "env", "reward_preset", "reward", "ppo_preset", "ppo", "budget", "seed",
-            "sampler", "evaluation"}
+            "sampler", "evaluation", "torque_scale"}
 
 
 @dataclasses.dataclass
@@ -55,6 +55,9 @@ class DualJob(JobMethods):
     seed: int
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
     evaluation: GaitEvaluationConfig = dataclasses.field(default_factory=GaitEvaluationConfig)
+    torque_scale: float = 1.0
+    """Multiplies the torque limits of the kinematic model's humanoid (humanoid.torque_scale of
+    an imitation job; the humanoid is the kinematic job's, so the control job scales it)."""
 
     @property
     def kinematic_dir(self):
@@ -88,12 +91,19 @@ def resolve_dual(raw, saved=False, job_dir=None):
                   ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
                   sampler=sampler_from_config(raw.get("sampler"), env),
-                  evaluation=from_dict(GaitEvaluationConfig, raw.get("evaluation") or {}, "evaluation"))
+                  evaluation=from_dict(GaitEvaluationConfig, raw.get("evaluation") or {}, "evaluation"),
+                  torque_scale=_torque_scale(raw.get("torque_scale", 1.0)))
     if job.reward.w_residual_max is not None and not job.evaluation.interval_s > 0:
         raise ConfigError("reward.w_residual_max moves the residual weight after each evaluation: "
                           "it needs evaluation.interval_s > 0")
     job.job_dir = os.path.abspath(job_dir) if job_dir else None
     return job
+
+
+def _torque_scale(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or value > 10:
+        raise ConfigError(f"torque_scale: expected a number above 0 and at most 10, got {value!r}")
+    return float(value)
 
 
 def load_dual_job(job_dir):
@@ -131,8 +141,11 @@ def build_dual(job):
     from ..kinematic.model_data import model_clips
     from ..kinematic.models import load_forecaster
 
+    from ..humanoid import scale_torque_limits
+
     fc = load_forecaster(job.kinematic_dir)
     clips = model_clips(fc)  # as the model saw them (a shipped model: from its packed clips.npz)
+    scale_torque_limits(clips.humanoid, job.torque_scale)
     train_names = set(fc.meta.get("train_clips") or clips.names)
     train = [i for i, n in enumerate(clips.names) if n in train_names]
     test = [i for i in range(len(clips.names)) if i not in train]
