@@ -158,6 +158,36 @@ def test_implicit_upward_force_lifts_the_root(problem):
     assert pushed[2] > free[2] + 0.05
 
 
+def test_residual_max_lift_caps_the_upward_force_only(problem):
+    """env.residual_max_lift: the applied lift is at most that share of body weight (so a
+    policy cannot hover on it); pushing down and sideways are untouched, the regularizer
+    still sees the whole action, and the cap needs the implicit root force."""
+    env = make(problem, residual_mode="implicit", residual_max_lift=0.2)
+    env.reset(seed=0)
+    weight = problem[0].mass_kg * 9.81
+    state = env._gather(bodies_only=True)
+    a = np.zeros((2, 6))
+    a[0, :3] = np.array([0.3, -0.2, 2.0]) * weight / env.residual.scale  # 2 body weights up, and sideways
+    a[1, 2] = -1.5 * weight / env.residual.scale
+    w = env.residual.wrenches(a, state["qpos"][:, 3:7], state["xpos"][:, :1], state["xmat"][:, :1], state["xipos"][:, :1])
+    assert w["force"][0, 0, 2] == pytest.approx(0.2 * weight)
+    assert np.linalg.norm(w["force"][0, 0, :2]) == pytest.approx(np.hypot(0.3, 0.2) * weight)
+    assert w["force"][1, 0, 2] == pytest.approx(-1.5 * weight)
+    assert w["qfrc_root"][0, 2] == pytest.approx(0.2 * weight)  # what MuJoCo gets
+    free = make(problem, residual_mode="implicit")
+    np.testing.assert_array_equal(env.residual.regularized(a), free.residual.regularized(a))
+    up = np.zeros(6)
+    up[2] = 2 * weight / env.residual.scale
+    env.reset(seed=0)
+    (capped, _), _ = _root_after(env, up)
+    free.reset(seed=0)
+    (lifted, _), _ = _root_after(free, up)
+    assert lifted[2] > capped[2] + 0.03
+    for bad in ({"residual_max_lift": -0.1}, {"residual_max_lift": 0.2, "residual_mode": "explicit"}):
+        with pytest.raises(ConfigError, match="residual_max_lift"):
+            EnvConfig(**bad)
+
+
 def test_implicit_yaw_torque_turns_the_root_unless_dropped(problem):
     def torque_and_roots(**config):
         env = make(problem, residual_mode="implicit", **config)

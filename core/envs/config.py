@@ -181,6 +181,11 @@ class EnvConfig:
     jitter), so the "heading" frame is in effect a lean frame; trained from scratch at equal
     samples (650 k, dual policy), x reached 189-frame episodes and auto 56, so x stays the
     default."""
+    residual_max_lift: float | None = None
+    """Implicit mode: the residual force's upward component is cut to at most this fraction of
+    body weight (None: no cap). Unbounded, a running policy learned to hover: in synthesis it
+    had no foot on the floor in 72 % of its frames (the data's runs: ~30 %), held up by 432 N
+    of residual force (two thirds of its weight). The regularizer still sees the whole action."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"
@@ -240,5 +245,10 @@ class EnvConfig:
             raise ConfigError(f"env.heading_axis {self.heading_axis!r}: choose 'auto' or 'x'")
         if self.action_base not in ("reference", "fixed"):
             raise ConfigError(f"env.action_base {self.action_base!r}: choose 'reference' or 'fixed'")
+        if self.residual_max_lift is not None:
+            if self.residual_mode != "implicit":
+                raise ConfigError("env.residual_max_lift caps the implicit root force: it needs env.residual_mode 'implicit'")
+            if not self.residual_max_lift >= 0:
+                raise ConfigError(f"env.residual_max_lift is a fraction of body weight (>= 0), got {self.residual_max_lift!r}")
         if self.num_envs < 1 or self.num_threads < 1:
             raise ConfigError("env.num_envs and env.num_threads must be >= 1")

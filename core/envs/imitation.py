@@ -70,10 +70,11 @@ class ImitationEnv:
         self.ee = np.array(humanoid.end_effectors)
         self.heading_axis = humanoid.heading_axis if cfg.heading_axis == "auto" else None
         """Root-frame axis whose yaw is the heading (core.envs.frames.heading_quat; None: x)."""
-        scale = cfg.residual_scale or humanoid.mass_kg * 9.81
-        self.residual = ResidualForces(cfg.residual_mode, scale, self._explicit_bodies(), cfg.contact_range_m,
-                                       cfg.residual_unit_n, yaw_torque=cfg.implicit_yaw_torque,
-                                       heading_axis=self.heading_axis)
+        weight_n = humanoid.mass_kg * 9.81
+        max_lift = None if cfg.residual_max_lift is None else cfg.residual_max_lift * weight_n
+        self.residual = ResidualForces(cfg.residual_mode, cfg.residual_scale or weight_n, self._explicit_bodies(),
+                                       cfg.contact_range_m, cfg.residual_unit_n, yaw_torque=cfg.implicit_yaw_torque,
+                                       heading_axis=self.heading_axis, max_lift_n=max_lift)
         self.act_dim = self.nh + self.residual.dim
         self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1 + self._target_dim()
         self.frames = reference.frames if not cfg.max_episode_frames else min(reference.frames, cfg.max_episode_frames + 1)

@@ -18,10 +18,13 @@ ACTION_DIMS = {"off": lambda m: 0, "implicit": lambda m: 6, "explicit": lambda m
 class ResidualForces:
     """Turns the residual part of actions into MuJoCo applied forces, batched over N envs."""
 
-    def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0, yaw_torque=True, heading_axis=None):
+    def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0, yaw_torque=True, heading_axis=None,
+                 max_lift_n=None):
         """yaw_torque: implicit mode applies the torque about the vertical axis (else drops it);
-        heading_axis: the root-frame axis of the heading frame the implicit wrench is in."""
+        heading_axis: the root-frame axis of the heading frame the implicit wrench is in;
+        max_lift_n: implicit mode cuts the force's upward (world z) component to this (N; None: no cap)."""
         self.mode, self.scale, self.unit = mode, float(scale), float(unit_n)
+        self.max_lift = None if max_lift_n is None else float(max_lift_n)
         self.heading_axis = heading_axis
         # Multiplies heading-frame torques: (1, 1, 0) drops the one about the vertical.
         self.torque_mask = np.array([1.0, 1.0, 1.0 if yaw_torque else 0.0])
@@ -42,6 +45,8 @@ class ResidualForces:
         if self.mode == "implicit":
             head = heading_quat(root_quat, self.heading_axis)
             force = rotate(head, self.scale * action[:, 0:3])
+            if self.max_lift is not None:  # the heading frame's z is the world's: only the lift is cut
+                force[:, 2] = np.minimum(force[:, 2], self.max_lift)
             torque_world = rotate(head, self.scale * action[:, 3:6] * self.torque_mask)
             # A free joint's rotational DoFs take torque in the body's own frame.
             torque_local = inverse_rotate(root_quat, torque_world)
