@@ -40,6 +40,15 @@ NEW_JOB_ENV_DEFAULTS = {"canonical_tilt": True}
 5 min, one core each, seed 0: 05_06 tracked 110 frames at 3 min against 74, and 114 at
 131 / 66 mm at 5 min against 112 at 149 / 94; 35_17 played whole at 5 min either way
 (81 / 38 mm, 46 % against 85 / 30, 47 %)."""
+NEW_IMITATION_ENV_DEFAULTS = {"residual_max_lift": 0.2}
+"""New imitation jobs cap the residual force's lift at 0.2 of body weight (env.residual_max_lift),
+with the torque limits x1.5 (IMITATION_HUMANOID_DEFAULTS): unbounded, a policy leaned on it to
+float (35_17's 10-minute policy had no foot on the floor in 62 % of the frames, held up by
++349 N there). Both together against neither, 10 minutes, one core per job, seed 0, world /
+root-relative MPJPE and residual force: 35_17 73 / 39 mm, 24.7 % against 49 / 18, 55 %;
+05_06 76 / 43, 13.3 % against 76 / 38, 18.1 %; 05_13 54 / 43, 11.8 % against 60 / 49,
+12.6 %; 90_05 40 / 24, 14.4 % against 44 / 23, 13.5 %; the Bandai walk 60 / 35, 14.5 %
+against 58 / 36, 14.1 % (README, Quality). Saved jobs keep what they trained with (no cap)."""
 IMITATION_PPO_DEFAULTS = {"log_std": -1.6}
 """Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target)
 instead of the paper's 0.1. With the tracking bound, against both old settings (300 k samples,
@@ -52,7 +61,8 @@ to this (reward.w_residual_max, core.jobs.curriculum): up while the clip plays w
 than 15 % of body weight in residual force, down otherwise. A/B: README, Quality.
 Not for a job that sets w_residual_max (null: off) or w_residual_end, or evaluates only at
 its ends (evaluation.interval_s 0); saved jobs keep what they trained with."""
-IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True}
+IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True,
+                               "torque_scale": 1.5}
 """Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
 a third fewer physics steps per sample, so ~1.27x the samples in a minute (bench_quality, one
 core per job, side by side, seed 0). At equal minutes it tracked as well or better: 5 min on
@@ -69,7 +79,13 @@ decides its contacts, at 0.007 s (about two 300 Hz steps, the stiffest MuJoCo al
 side for 5 min, seed 0: feet sink at most 9 mm against 16 (02_01, tracking 37 / 12 mm against
 38 / 11) and 9 against 17 (05_06, 113 frames at 138 mm against 112 at 129); the floor deciding
 at 0.01: 11 and 15 mm. Saved jobs keep what they trained with (their config spells out the
-timestep; a contact setting missing from it means the old one)."""
+timestep; a contact setting missing from it means the old one). The torque limits are the
+paper's x1.5 (ankles 150 N m, knees 225, hips 300; a 65 kg runner's ankle peaks near 160-195
+N m): at x1 the ankles were at their limit in 8-13 % of 35_17's frames and of a synthesized
+walk's steps. Alone, x1.5 gave 35_17 65 / 21 mm at 40.5 % against 49 / 18 at 55 %, 05_06
+79 / 41, 15.7 % against 76 / 38, 18.1 %, 05_13 59 / 46, 11.9 % against 60 / 49, 12.6 %,
+90_05 52 / 30, 13.0 % against 44 / 23, 13.5 %; with the lift cap (NEW_IMITATION_ENV_DEFAULTS)
+it lets the legs carry what the cap takes from the residual force."""
 IMITATION_EVALUATION_DEFAULTS = {"physics_refine": 2}
 """New imitation jobs play their evaluations, and so Bake, at 600 Hz on a floor of 0.0035 s:
 twice the training's rate, and the floor as hard as that rate allows (two steps, as the
@@ -185,7 +201,8 @@ def resolve(raw, base_dir=None, saved=False):
     env = raw.get("env") or {}
     if not isinstance(env, dict):
         raise ConfigError("'env' must be an object of settings")
-    env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **({} if saved else NEW_JOB_ENV_DEFAULTS), **env}, "env")
+    new_env = {} if saved else {**NEW_JOB_ENV_DEFAULTS, **(NEW_IMITATION_ENV_DEFAULTS if _implicit(env) else {})}
+    env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **new_env, **env}, "env")
     evaluation = from_dict(ImitationEvaluationConfig, {**({} if saved else IMITATION_EVALUATION_DEFAULTS),
                                                        **(raw.get("evaluation") or {})}, "evaluation")
     job = Job(clip=path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
@@ -205,6 +222,12 @@ def resolve(raw, base_dir=None, saved=False):
         raise ConfigError("reward.w_residual_max moves the residual weight after each evaluation: "
                           "it needs evaluation.interval_s > 0")
     return job
+
+
+def _implicit(env):
+    """Whether a job's own env settings (a dict) leave it the implicit residual force (the
+    default), which the lift cap applies to."""
+    return env.get("residual_mode", EnvConfig.residual_mode) == "implicit"
 
 
 def _with_residual_curriculum(reward, raw_reward, evaluation, saved):

@@ -1,6 +1,7 @@
 """New imitation jobs get the settings measured best per minute; saved jobs keep theirs."""
 import json
 
+import numpy as np
 import pytest
 
 from core.mocap.synthetic import write_walk_bvh
@@ -65,3 +66,19 @@ def test_new_jobs_evaluate_twice_as_fine_saved_ones_as_they_trained_and_bad_valu
     for bad in (0, 9, 1.5, "2"):
         with pytest.raises(ConfigError, match="physics_refine"):
             resolve({"clip": walk, "evaluation": {"physics_refine": bad}})
+
+
+def test_new_jobs_cap_the_residual_lift_on_stronger_legs_saved_and_explicit_ones_do_not(walk, tmp_path):
+    job = resolve({"clip": walk})
+    assert job.env.residual_max_lift == 0.2 and job.humanoid.torque_scale == 1.5
+    env = make_env(job, *build_problem(job)[1:], num_envs=1)
+    assert env.residual.max_lift == pytest.approx(0.2 * env.humanoid.mass_kg * 9.81)
+    paper = build_problem(resolve({"clip": walk, "humanoid": {"torque_scale": 1.0}}))[1].model
+    np.testing.assert_allclose(env.model.actuator_forcerange, 1.5 * paper.actuator_forcerange)
+    saved = job.to_dict()
+    del saved["env"]["residual_max_lift"], saved["humanoid"]["torque_scale"]  # a job saved before the settings
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    old = read_config_file(str(tmp_path / "config.json"))
+    assert old.env.residual_max_lift is None and old.humanoid.torque_scale == 1.0
+    assert resolve({"clip": walk, "env": {"residual_mode": "explicit"}}).env.residual_max_lift is None
+    assert resolve({"clip": walk, "env": {"residual_max_lift": None}}).env.residual_max_lift is None  # off by choice
