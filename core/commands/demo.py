@@ -20,12 +20,14 @@ POLICY_HZ = 30
 EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "examples")
 """The repository's examples/ folder (beside core/): the demo clip, CMU 05_06 with subject 08's ASF."""
 DEMO_AMC, DEMO_ASF = "05_06.amc", "08.asf"
-DEMO_SETTINGS = {"env": {"residual_log_std": -1.0, "residual_log_std_played": -1.6}}
+DEMO_SETTINGS = {"env": {"residual_log_std": -1.0, "residual_log_std_played": -1.6, "residual_max_lift": None}}
 """The demo's job settings on the ballet clip (README, Quality): explore the residual force
-widely until an evaluation plays the clip whole. With the defaults 05_06 stalls at its leap
-(frames 112-122) until 5-7 minutes; so it plays whole within the demo's 3 minutes (both
-cores, seed 0: from 2.1 min, 80 mm at 3), leaning on the residual force for about a third of
-body weight. Not the default: at 10 minutes it costs residual force on the other clips."""
+widely until an evaluation plays the clip whole, with no cap on its lift. With the defaults
+05_06 stalls at its leap (frames 112-122) until 5-7 minutes; so it plays whole within the
+demo's 3 minutes (both cores, seed 0: from 2.1 min, 80 mm at 3), leaning on the residual
+force for about a third of body weight. With the default lift cap (0.2 of body weight) it
+fell at frame 119 at 3 minutes (0.65 M samples): the leap is carried by the force that soon,
+so the demo leaves it uncapped. Not the default: at 10 minutes both cost residual force."""
 
 
 def add_parser(subparsers):
