@@ -21,6 +21,7 @@ from .config_util import ConfigError, from_dict, to_dict
 from .envs.config import EnvConfig, reward_config
 from .humanoid import HumanoidConfig
 from .jobs import Budget
+from .jobs.curriculum import check_has_evaluations
 from .mocap.repair import RepairConfig
 from .ppo.config import ppo_config
 from .sampling import EnvShards, SamplerConfig
@@ -218,9 +219,7 @@ def resolve(raw, base_dir=None, saved=False):
               sampler=sampler_from_config(raw.get("sampler"), env),
               repair=from_dict(RepairConfig, raw.get("repair") or {}, "repair"),
               evaluation=evaluation)
-    if job.reward.w_residual_max is not None and not job.evaluation.interval_s > 0:
-        raise ConfigError("reward.w_residual_max moves the residual weight after each evaluation: "
-                          "it needs evaluation.interval_s > 0")
+    check_has_evaluations(job.reward, job.evaluation)
     return job
 
 

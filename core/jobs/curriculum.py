@@ -29,6 +29,16 @@ trained at. The workers get both with the policy's weights each iteration
 """
 import dataclasses
 
+from ..config_util import ConfigError
+
+
+def check_has_evaluations(reward, evaluation):
+    """ConfigError when a job's reward asks for the curriculum (reward.w_residual_max) but its
+    evaluation section has none to move it with (evaluation.interval_s 0)."""
+    if reward.w_residual_max is not None and not evaluation.interval_s > 0:
+        raise ConfigError("reward.w_residual_max moves the residual weight after each evaluation: "
+                          "it needs evaluation.interval_s > 0")
+
 
 @dataclasses.dataclass
 class ResidualCurriculum:

@@ -25,6 +25,7 @@ from ..config_util import ConfigError, from_dict
 from ..training import NEW_JOB_ENV_DEFAULTS, JobMethods
 from ..envs.config import EnvConfig, reward_config
 from ..jobs import Budget
+from ..jobs.curriculum import check_has_evaluations
 from ..ppo.config import ppo_config
 from ..sampling import EnvShards, SamplerConfig
 from ..sampling.config import sampler_from_config
@@ -93,9 +94,7 @@ def resolve_dual(raw, saved=False, job_dir=None):
                   sampler=sampler_from_config(raw.get("sampler"), env),
                   evaluation=from_dict(GaitEvaluationConfig, raw.get("evaluation") or {}, "evaluation"),
                   torque_scale=_torque_scale(raw.get("torque_scale", 1.0)))
-    if job.reward.w_residual_max is not None and not job.evaluation.interval_s > 0:
-        raise ConfigError("reward.w_residual_max moves the residual weight after each evaluation: "
-                          "it needs evaluation.interval_s > 0")
+    check_has_evaluations(job.reward, job.evaluation)
     job.job_dir = os.path.abspath(job_dir) if job_dir else None
     return job
 
