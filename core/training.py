@@ -49,7 +49,9 @@ float (35_17's 10-minute policy had no foot on the floor in 62 % of the frames, 
 root-relative MPJPE and residual force: 35_17 73 / 39 mm, 24.7 % against 49 / 18, 55 %;
 05_06 76 / 43, 13.3 % against 76 / 38, 18.1 %; 05_13 54 / 43, 11.8 % against 60 / 49,
 12.6 %; 90_05 40 / 24, 14.4 % against 44 / 23, 13.5 %; the Bandai walk 60 / 35, 14.5 %
-against 58 / 36, 14.1 % (README, Quality). Saved jobs keep what they trained with (no cap)."""
+against 58 / 36, 14.1 % (README, Quality). The cap alone (the paper's torque limits) left
+05_06 at frame 118 at 10 minutes: its leap needs the stronger legs once the force cannot
+carry it. Saved jobs keep what they trained with (no cap)."""
 IMITATION_PPO_DEFAULTS = {"log_std": -1.6}
 """Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target)
 instead of the paper's 0.1. With the tracking bound, against both old settings (300 k samples,
