@@ -278,7 +278,7 @@ def test_a_dual_job_evaluates_several_seeds_and_moves_its_residual_weight_with_t
     from core.jobs.evals import read_evals
 
     cfg = json.loads((dual_job / "config.json").read_text())
-    cfg["kinematic"] = str(dual_job / cfg["kinematic"]) if not cfg["kinematic"].startswith("/") else cfg["kinematic"]
+    cfg["kinematic"] = str(dual_job / cfg["kinematic"])  # an absolute path stays as it is
     cfg.update(reward={"w_residual_max": 0.4, "residual_target": 0.0, "residual_step": 0.1},
                evaluation={"interval_s": 1e-9, "seconds": 1.0, "seeds": [0, 3]})
     cfg.pop("budget")

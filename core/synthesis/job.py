@@ -137,10 +137,9 @@ def floor_lift(humanoid, clips):
 
 def build_dual(job):
     """The humanoid, clips (the kinematic model's), split, forecaster and floor lift of a job."""
+    from ..humanoid import scale_torque_limits
     from ..kinematic.model_data import model_clips
     from ..kinematic.models import load_forecaster
-
-    from ..humanoid import scale_torque_limits
 
     fc = load_forecaster(job.kinematic_dir)
     clips = model_clips(fc)  # as the model saw them (a shipped model: from its packed clips.npz)
