@@ -314,3 +314,38 @@ def test_a_residual_weight_ramp_charges_the_same_force_more_as_the_env_steps_on(
     np.testing.assert_allclose(reward, out[100][0], rtol=1e-9)
     env.set_controls(residual_weight=None)  # back to the config's ramp
     assert env.residual_weight_set is None
+
+
+def test_foot_velocity_term_by_hand_and_off_by_default():
+    still, ref = np.zeros((1, 2, 2)), np.zeros((1, 2, 2))
+    assert R.foot_velocity_term(still, ref, 1.0)[0] == pytest.approx(1.0)
+    sliding = np.array([[[0.3, 0.0], [0.0, 0.4]]])  # one foot at 0.3 m/s, the other 0.4 m/s
+    assert R.foot_velocity_term(sliding, ref, 2.0)[0] == pytest.approx((np.exp(-2.0 * 0.09) + np.exp(-2.0 * 0.16)) / 2)
+    assert RewardConfig().w_foot_vel == 0.0 and reward_config("ballet").w_foot_vel == 0.0
+
+
+def test_foot_velocity_term_charges_a_foot_that_slides_where_the_reference_does_not(problem):
+    hum, ref = problem
+    rc = reward_config("ballet", w_foot_vel=0.1, k_foot_vel=1.0)
+    env = ImitationEnv(hum, ref, EnvConfig(num_envs=1, num_threads=1, init_noise=0.0), rc, seed=0)
+    env.reset(seed=0)
+    env.reset_at(0, 40, noise=False)
+    after = env._gather()
+    feet = env.feet
+    assert [hum.plan[k].role for k in feet] == ["foot", "foot"]
+    ref_vel = env._ref_now()["body_vel_xy"][:, feet]  # (1, 2, 2) the dancer's feet into frame 40
+    np.testing.assert_allclose(ref_vel[0], (ref.body_pos[40, feet, :2] - ref.body_pos[39, feet, :2]) * ref.fps)
+    as_ref = {"xpos": after["xpos"].copy()}
+    as_ref["xpos"][:, feet, :2] -= ref_vel / env.config.policy_fps  # the feet moved as the reference's
+    slid = {"xpos": as_ref["xpos"].copy()}
+    slid["xpos"][:, feet[0], 0] -= 0.5 / env.config.policy_fps  # ... and one foot 0.5 m/s faster along x
+    no_action = np.zeros((1, env.residual.dim))
+    _, _, terms_ref = env._reward(after, no_action, as_ref)
+    total_slid, imitation_slid, terms_slid = env._reward(after, no_action, slid)
+    assert terms_ref["foot_vel"][0] == pytest.approx(1.0)
+    assert terms_slid["foot_vel"][0] == pytest.approx((np.exp(-0.25) + 1.0) / 2)  # one foot of two slides
+    # the other terms see the same state after the step, so the total falls by the term's share alone
+    total_ref, imitation_ref, _ = env._reward(after, no_action, as_ref)
+    weights = sum(w for w in (rc.w_pose, rc.w_vel, rc.w_ee, rc.w_root, rc.w_root_vel, rc.w_com, rc.w_root_xy,
+                                 rc.w_heading, rc.w_foot_vel))
+    assert imitation_ref[0] - imitation_slid[0] == pytest.approx(rc.w_foot_vel * (1 - np.exp(-0.25)) / 2 / weights)

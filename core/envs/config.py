@@ -27,6 +27,9 @@ class RewardConfig:
     w_heading: float = 0.0
     """Weight of the heading term (not in the paper; the root term's orientation part saturates
     beyond ~0.3 rad, so a humanoid may turn away from its reference almost for free)."""
+    w_foot_vel: float = 0.0
+    """Weight of the feet's horizontal world velocity term (not in the paper: its terms are
+    blind to a foot that slides on the floor while the root-relative pose is right)."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0
@@ -45,6 +48,9 @@ class RewardConfig:
     """exp(-k * squared horizontal root position error, m^2): 0.9 at 0.1 m, 0.4 at 0.3 m."""
     k_heading: float = 2.0
     """exp(-k * squared heading (yaw) error, rad^2): 0.6 at 0.5 rad, 0.14 at 1 rad."""
+    k_foot_vel: float = 4.0
+    """Per foot exp(-k * squared horizontal velocity error, (m/s)^2), averaged over the feet:
+    0.70 at 0.3 m/s, 0.37 at 0.5 m/s, 0.02 at 1 m/s."""
     k_residual: float = 1.0
     """exp(-k * squared residual action (force in units of the scale, contact point in m))."""
     w_residual_end: float | None = None

@@ -46,7 +46,14 @@ def tracking_arrays(ref, parents, heading_axis=None):
     return {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
             "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
             "lin_vel": inverse_rotate(head, ref.qvel[:, 0:3]), "ang_vel": ref.qvel[:, 3:6], "com": ref.com,
-            "body_pos": ref.body_pos}
+            "body_pos": ref.body_pos, "body_vel_xy": horizontal_velocities(ref.body_pos, ref.fps)}
+
+
+def horizontal_velocities(body_pos, fps):
+    """(T, B, 2) horizontal world velocity of each body over the step into each frame, m/s,
+    from positions body_pos (T, B, 3) at `fps` Hz (frame 0 takes frame 1's)."""
+    step = np.diff(body_pos[:, :, :2], axis=0) * fps
+    return np.concatenate([step[:1], step], axis=0) if len(step) else np.zeros_like(body_pos[:, :, :2])
 
 
 class ImitationEnv:
@@ -68,6 +75,7 @@ class ImitationEnv:
         self.body_ids = humanoid.body_ids
         self.parents = np.array([p.parent for p in humanoid.plan])
         self.ee = np.array(humanoid.end_effectors)
+        self.feet = np.array([k for k, p in enumerate(humanoid.plan) if p.role == "foot"], dtype=int)
         self.heading_axis = humanoid.heading_axis if cfg.heading_axis == "auto" else None
         """Root-frame axis whose yaw is the heading (core.envs.frames.heading_quat; None: x)."""
         weight_n = humanoid.mass_kg * 9.81
@@ -249,7 +257,7 @@ class ImitationEnv:
         self.steps_taken += 1
         self._advance()
         state = self._gather()
-        reward, imitation, terms = self._reward(state, res_a)
+        reward, imitation, terms = self._reward(state, res_a, before)
         off_track = self._off_track(state)
         unstable = blown | ~np.isfinite(state["qpos"]).all(axis=1) | ~np.isfinite(state["qvel"]).all(axis=1) | (state["qacc"] > self.config.max_qacc)
         flew = state["qpos"][:, 2] > self._flight_height()
@@ -380,8 +388,9 @@ class ImitationEnv:
         yaw = heading_difference(head, heading_quat(target[:, 3:7], self.heading_axis))
         return np.concatenate([tracking_obs(qpos, target, head), np.sin(yaw)[:, None], np.cos(yaw)[:, None]], axis=1)
 
-    def _reward(self, s, res_a):
-        """(total (N,), imitation without the residual term (N,), {term: (N,)})."""
+    def _reward(self, s, res_a, before):
+        """(total (N,), imitation without the residual term (N,), {term: (N,)}); s: the state
+        after the step, before: the one it started from (bodies only, for the feet's velocity)."""
         rc, ref = self.reward_config, self._ref_now()
         qpos, qvel = s["qpos"], s["qvel"]
         root_q = qpos[:, 3:7]
@@ -400,8 +409,12 @@ class ImitationEnv:
             "heading": R.heading_term(heading_difference(head, heading_quat(ref["qpos"][:, 3:7], self.heading_axis)),
                                       rc.k_heading),
         }
+        if rc.w_foot_vel > 0 and self.feet.size:
+            fps = self.config.policy_fps
+            feet_vel = (s["xpos"][:, self.feet, :2] - before["xpos"][:, self.feet, :2]) * fps
+            terms["foot_vel"] = R.foot_velocity_term(feet_vel, ref["body_vel_xy"][:, self.feet], rc.k_foot_vel)
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
-                   "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading}
+                   "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading, "foot_vel": rc.w_foot_vel}
         imitation = R.combine(terms, weights)
         if self.config.residual_mode != "off":
             terms["residual"] = R.residual_term(self.residual.regularized(res_a), rc.k_residual)

@@ -57,6 +57,15 @@ def root_xy_term(sim_xy, ref_xy, k):
     return np.exp(-k * np.sum((sim_xy - ref_xy) ** 2, axis=1))
 
 
+def foot_velocity_term(sim_vel, ref_vel, k):
+    """mean_f exp(-k |v_sim_f - v_ref_f|^2): the feet's horizontal world velocities (N, F, 2),
+    m/s -> (N,). Where the reference's foot is planted, a sliding foot costs reward, and where
+    the dancer's foot glides (a pirouette, a glissade) the simulated one may too. One kernel
+    per foot, averaged: a swing foot off by 1 m/s (the kernel ~0) leaves the standing foot's
+    sliding still paid for, which one kernel over both feet would not."""
+    return np.exp(-k * np.sum((sim_vel - ref_vel) ** 2, axis=2)).mean(axis=1)
+
+
 def heading_term(yaw_error, k):
     """exp(-k yaw_error^2): the heading difference to the reference (N,), rad -> (N,)."""
     return np.exp(-k * yaw_error ** 2)
