@@ -133,7 +133,7 @@ def test_observed_target_sees_where_the_reference_is(problem):
     dyaw = yaw(nxt[3:7]) - a
     np.testing.assert_allclose(target[36:38], [np.sin(dyaw), np.cos(dyaw)], atol=1e-9)
     # The root_xy reward term sees the metre: exp(-k |dxy|^2) with the reference of frame t.
-    _, _, terms = env._reward(env._gather(), np.zeros((1, env.residual.dim)))
+    _, _, terms = env._reward(env._gather(), np.zeros((1, env.residual.dim)), env._gather(bodies_only=True))
     assert terms["root_xy"][0] == pytest.approx(np.exp(-10.0 * np.sum((env.ref.qpos[frame, :2] - q[:2]) ** 2)))
     assert terms["heading"][0] == pytest.approx(np.exp(-2.0 * (yaw(env.ref.qpos[frame, 3:7]) - a) ** 2))
 
