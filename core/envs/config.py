@@ -29,7 +29,11 @@ class RewardConfig:
     beyond ~0.3 rad, so a humanoid may turn away from its reference almost for free)."""
     w_foot_vel: float = 0.0
     """Weight of the feet's horizontal world velocity term (not in the paper: its terms are
-    blind to a foot that slides on the floor while the root-relative pose is right)."""
+    blind to a foot that slides on the floor while the root-relative pose is right). Not a
+    default: 10 minutes, one core per job, seed 0, side by side with the ballet preset (world /
+    root-relative mm, % of body weight, skating with the reference's own): 0.2 gave 05_06
+    82 / 44, 13.2 %, 0.37 (0.20) against 78 / 43, 13.9 %, 0.36, and 35_17 70 / 30, 24.0 %, 0.31
+    (0.34) against 63 / 27, 24.6 %, 0.31: 05_06's sliding is not what it fixes."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0
