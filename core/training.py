@@ -63,7 +63,10 @@ IMITATION_RESIDUAL_MAX = 0.45
 to this (reward.w_residual_max, core.jobs.curriculum): up while the clip plays whole on more
 than 15 % of body weight in residual force, down otherwise. A/B: README, Quality.
 Not for a job that sets w_residual_max (null: off) or w_residual_end, or evaluates only at
-its ends (evaluation.interval_s 0); saved jobs keep what they trained with."""
+its ends (evaluation.interval_s 0); saved jobs keep what they trained with.
+0.7 (session 16, 35_17 where 0.45 is reached, 10 minutes, one core each, side by side, seed 0):
+75 / 31 mm at 21.2 % of body weight against 62 / 27 mm at 27.0 %: less force for more error,
+neither at the targets; not kept."""
 IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True,
                                "torque_scale": 1.5}
 """Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
