@@ -22,6 +22,7 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
+from core.jobs.checkpoint import load_for_resume  # noqa: E402
 from core.ppo.trainer import PPO  # noqa: E402
 from core.sampling import make_sampler  # noqa: E402
 from core.synthesis.job import build_dual, dual_env_shards, resolve_dual  # noqa: E402
@@ -43,10 +44,12 @@ def main():
     ap.add_argument("job_dir")
     ap.add_argument("--iterations", type=int, default=3)
     args = ap.parse_args()
-    job = resolve_dual(json.load(open(os.path.join(args.job_dir, "config.json"))), saved=True, job_dir=args.job_dir)
+    with open(os.path.join(args.job_dir, "config.json")) as f:
+        job = resolve_dual(json.load(f), saved=True, job_dir=args.job_dir)
     sampling = make_sampler(job.sampler, dual_env_shards(job, build_dual(job)), job.ppo)
     ppo = PPO(sampling.obs_dim, sampling.act_dim, job.ppo, log_std=sampling.log_std)
-    ppo.load_state_dict(torch.load(os.path.join(args.job_dir, "checkpoint.pt"), weights_only=True)["ppo"])
+    (_, ppo_state, _), _ = load_for_resume(args.job_dir, set_aside=False)  # reads, never renames
+    ppo.load_state_dict(ppo_state)
     sampling.reset(seed=job.seed)
     T = ppo.rollout_length(sampling.num_envs)
     try:

@@ -333,19 +333,18 @@ def test_foot_velocity_term_charges_a_foot_that_slides_where_the_reference_does_
     after = env._gather()
     feet = env.feet
     assert [hum.plan[k].role for k in feet] == ["foot", "foot"]
-    ref_vel = env._ref_now()["body_vel_xy"][:, feet]  # (1, 2, 2) the dancer's feet into frame 40
+    ref_vel = env._ref_now()["feet_vel_xy"]  # (1, 2, 2) the dancer's feet into frame 40
     np.testing.assert_allclose(ref_vel[0], (ref.body_pos[40, feet, :2] - ref.body_pos[39, feet, :2]) * ref.fps)
     as_ref = {"xpos": after["xpos"].copy()}
     as_ref["xpos"][:, feet, :2] -= ref_vel / env.config.policy_fps  # the feet moved as the reference's
     slid = {"xpos": as_ref["xpos"].copy()}
     slid["xpos"][:, feet[0], 0] -= 0.5 / env.config.policy_fps  # ... and one foot 0.5 m/s faster along x
     no_action = np.zeros((1, env.residual.dim))
-    _, _, terms_ref = env._reward(after, no_action, as_ref)
-    total_slid, imitation_slid, terms_slid = env._reward(after, no_action, slid)
+    _, imitation_ref, terms_ref = env._reward(after, no_action, as_ref)
+    _, imitation_slid, terms_slid = env._reward(after, no_action, slid)
     assert terms_ref["foot_vel"][0] == pytest.approx(1.0)
     assert terms_slid["foot_vel"][0] == pytest.approx((np.exp(-0.25) + 1.0) / 2)  # one foot of two slides
     # the other terms see the same state after the step, so the total falls by the term's share alone
-    total_ref, imitation_ref, _ = env._reward(after, no_action, as_ref)
     weights = sum(w for w in (rc.w_pose, rc.w_vel, rc.w_ee, rc.w_root, rc.w_root_vel, rc.w_com, rc.w_root_xy,
                                  rc.w_heading, rc.w_foot_vel))
     assert imitation_ref[0] - imitation_slid[0] == pytest.approx(rc.w_foot_vel * (1 - np.exp(-0.25)) / 2 / weights)

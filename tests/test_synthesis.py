@@ -341,3 +341,21 @@ def test_a_dual_job_scales_its_kinematic_models_humanoids_torque_limits(dual_job
     for bad in (0, -1, "2", True, 11):
         with pytest.raises(ConfigError, match="torque_scale"):
             resolve_dual({"kinematic": "k", "torque_scale": bad})
+
+
+def test_a_dual_job_with_the_foot_velocity_term_reads_its_forecasts_feet(dual_job):
+    from core.envs.imitation import horizontal_velocities
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
+
+    job = load_dual_job(dual_job)
+    job = dataclasses.replace(job, reward=dataclasses.replace(job.reward, w_foot_vel=0.1))
+    env = make_dual_env(job, build_dual(job), num_envs=2, segments=2, num_threads=1, init_noise=0.0)
+    env.reset(seed=3)
+    feet = env.velocity_feet
+    assert feet is not None and len(feet) == 2
+    # each segment's feet velocities are those of its own frames (the first: from the humanoid's pose)
+    n = env.seg_len[0] + 1  # a quickened segment is padded after its last frame
+    np.testing.assert_allclose(env.seg["feet_vel_xy"][0, :n],
+                               horizontal_velocities(env.seg["body_pos"][0, :n][:, feet], env.config.policy_fps))
+    _, _, _, info = env.step(np.zeros((2, env.act_dim)))
+    assert np.all((info["terms"]["foot_vel"] > 0) & (info["terms"]["foot_vel"] <= 1))

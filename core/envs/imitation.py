@@ -39,14 +39,19 @@ def tracking_obs(qpos, target, head):
     return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset], axis=1)
 
 
-def tracking_arrays(ref, parents, heading_axis=None):
+def tracking_arrays(ref, parents, heading_axis=None, feet=None):
     """The per-frame arrays the imitation reward reads, from a Reference (a clip's, or a
-    forecast segment's): dict of (T, ...); heading_axis as in core.envs.frames.heading_quat."""
+    forecast segment's): dict of (T, ...); heading_axis as in core.envs.frames.heading_quat;
+    feet: plan indices (F,) whose horizontal velocities the reward reads ("feet_vel_xy",
+    (T, F, 2) m/s), or None when its foot-velocity term is off."""
     head = heading_quat(ref.qpos[:, 3:7], heading_axis)
-    return {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
-            "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
-            "lin_vel": inverse_rotate(head, ref.qvel[:, 0:3]), "ang_vel": ref.qvel[:, 3:6], "com": ref.com,
-            "body_pos": ref.body_pos, "body_vel_xy": horizontal_velocities(ref.body_pos, ref.fps)}
+    arrays = {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
+              "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
+              "lin_vel": inverse_rotate(head, ref.qvel[:, 0:3]), "ang_vel": ref.qvel[:, 3:6], "com": ref.com,
+              "body_pos": ref.body_pos}
+    if feet is not None:
+        arrays["feet_vel_xy"] = horizontal_velocities(ref.body_pos[:, feet], ref.fps)
+    return arrays
 
 
 def horizontal_velocities(body_pos, fps):
@@ -76,6 +81,8 @@ class ImitationEnv:
         self.parents = np.array([p.parent for p in humanoid.plan])
         self.ee = np.array(humanoid.end_effectors)
         self.feet = np.array([k for k, p in enumerate(humanoid.plan) if p.role == "foot"], dtype=int)
+        self.velocity_feet = self.feet if self.reward_config.w_foot_vel > 0 and self.feet.size else None
+        """The feet whose velocities the reward reads (tracking_arrays' feet), or None."""
         self.heading_axis = humanoid.heading_axis if cfg.heading_axis == "auto" else None
         """Root-frame axis whose yaw is the heading (core.envs.frames.heading_quat; None: x)."""
         weight_n = humanoid.mass_kg * 9.81
@@ -118,7 +125,7 @@ class ImitationEnv:
 
     def _prepare_reference(self):
         ref = self.ref
-        self.ref_arrays = tracking_arrays(ref, self.parents, self.heading_axis)
+        self.ref_arrays = tracking_arrays(ref, self.parents, self.heading_axis, self.velocity_feet)
         if self.config.action_base == "fixed":
             lo, hi = ref.qpos[:, 7:].min(axis=0), ref.qpos[:, 7:].max(axis=0)
             self.fixed_base = (lo + hi) / 2
@@ -409,10 +416,10 @@ class ImitationEnv:
             "heading": R.heading_term(heading_difference(head, heading_quat(ref["qpos"][:, 3:7], self.heading_axis)),
                                       rc.k_heading),
         }
-        if rc.w_foot_vel > 0 and self.feet.size:
-            fps = self.config.policy_fps
-            feet_vel = (s["xpos"][:, self.feet, :2] - before["xpos"][:, self.feet, :2]) * fps
-            terms["foot_vel"] = R.foot_velocity_term(feet_vel, ref["body_vel_xy"][:, self.feet], rc.k_foot_vel)
+        if self.velocity_feet is not None:
+            feet = self.velocity_feet
+            feet_vel = (s["xpos"][:, feet, :2] - before["xpos"][:, feet, :2]) * self.config.policy_fps
+            terms["foot_vel"] = R.foot_velocity_term(feet_vel, ref["feet_vel_xy"], rc.k_foot_vel)
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
                    "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading, "foot_vel": rc.w_foot_vel}
         imitation = R.combine(terms, weights)
