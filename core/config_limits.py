@@ -45,7 +45,8 @@ NET_WIDTH = Range(1, 65536)
 FRACTION = Range(0.0, 1.0)
 
 LIMITS = {
-    "Budget": {"samples": AT_LEAST_1, "minutes": Range(0.0, 1e7, lo_open=True), "iterations": AT_LEAST_1},
+    "Budget": {"samples": AT_LEAST_1, "minutes": Range(0.0, 1e7, lo_open=True), "iterations": AT_LEAST_1,
+               "max_minutes": Range(0.0, 1e7, lo_open=True)},
     "EnvConfig": {"num_envs": Range(1, 65536), "num_threads": THREADS, "residual_unit_n": POSITIVE,
                   "residual_log_std": LOG_STD, "residual_log_std_played": LOG_STD,
                   "contact_range_m": Range(0.0, 100.0), "action_scale": POSITIVE,

@@ -121,7 +121,8 @@ def play_reference(env, reference, start=0, frames=None):
         rec.rows["body_pos"].append(data.xpos[env.humanoid.body_ids].copy())
         rec._record_contacts()
     return {"foot_contact": np.array(rec.rows["foot_contact"]), "body_pos": np.array(rec.rows["body_pos"]),
-            "penetration": np.array(rec.rows["penetration"]), "foot_index": np.array(rec.foot_index, dtype=int)}
+            "foot_height": np.array(rec.rows["foot_height"]), "penetration": np.array(rec.rows["penetration"]),
+            "foot_index": np.array(rec.foot_index, dtype=int)}
 
 
 def frame_errors(body_pos, ref_body_pos):

@@ -281,7 +281,7 @@ def demo_crowd_commands(args):
 
 def demo_commands(args):
     """The command lines the `demo` command runs."""
-    from core.commands.demo import DEMO_SETTINGS, demo_clip
+    from core.commands.demo import DEMO_SETTINGS, demo_budget, demo_clip
 
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
@@ -293,7 +293,9 @@ def demo_commands(args):
 
         shutil.rmtree(job)
     train = ["train", "--minutes", str(args.minutes), "--job-dir", job, "--from-file"]
-    train += ["--settings", json.dumps(DEMO_SETTINGS)] if asf else []  # the ballet clip, not the generated walk
+    if asf:  # the ballet clip, not the generated walk: its settings, and overtime while it has not played whole
+        overtime = {} if args.iterations else {"budget": demo_budget(args.minutes)}
+        train += ["--settings", json.dumps({**DEMO_SETTINGS, **overtime})]
     train += ["--iterations", str(args.iterations)] if args.iterations else []
     train += ["--tiny"] if args.tiny else []
     train += ["--python", args.python] if args.python else []

@@ -408,7 +408,10 @@ class JobInfo:
             return 1.0
         parts = [0.0]
         if b.get("minutes"):
-            parts.append((rec.get("wall_s") or 0.0) / (60.0 * b["minutes"]))
+            wall_s = rec.get("wall_s") or 0.0
+            # past its minutes a job still running is in overtime (it has not played its clip whole)
+            minutes = b["max_minutes"] if b.get("max_minutes") and wall_s > 60.0 * b["minutes"] else b["minutes"]
+            parts.append(wall_s / (60.0 * minutes))
         if b.get("iterations"):
             parts.append((rec.get("iteration") or 0) / b["iterations"])
         if b.get("samples"):

@@ -81,6 +81,11 @@ def test_job_states_from_disk(tmp_path):
     info.refresh()
     assert info.state == jobs.RUNNING and len(info.records) == 1 and abs(info.fraction - 0.25) < 1e-9
     assert info.eta_s == 90 and "ETA 1:30" in info.summary_line()
+    # past its minutes, a job with max_minutes is in overtime (its clip not yet played whole)
+    (job / "job.json").write_text(json.dumps({"budget": {"minutes": 2.0, "max_minutes": 5.0}}))
+    with open(job / "progress.jsonl", "w") as fh:
+        fh.write(json.dumps({"iteration": 9, "samples": 900, "wall_s": 150.0, "imitation_return": 2.0}) + "\n")
+    assert abs(jobs.JobInfo(job).fraction - 0.5) < 1e-9
     (job / "status.json").write_text(json.dumps({"state": "failed", "pid": os.getpid(), "error": "boom"}))
     info.refresh()
     assert info.state == jobs.FAILED and info.message == "boom" and not info.can_resume

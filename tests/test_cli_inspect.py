@@ -130,7 +130,9 @@ def test_batch_demo_runs_on_the_examples_and_ends_with_the_report(tmp_path):
     from core.commands.demo import DEMO_SETTINGS
 
     train = cmds[1]
-    assert json.loads(train[train.index("--settings") + 1]) == DEMO_SETTINGS  # through the ballet leap in 3 min
+    # through the ballet leap in 3 min, and on to 7.5 while no evaluation has played the clip whole
+    settings = json.loads(train[train.index("--settings") + 1])
+    assert settings == {**DEMO_SETTINGS, "budget": {"minutes": 3.0, "max_minutes": 7.5}}
     walk = demo_commands(SimpleNamespace(out=str(tmp_path / "w"), synthetic=True, minutes=1.0, iterations=0,
                                          tiny=False, python=""))
     assert "--settings" not in walk[1]  # the generated walk trains with the defaults

@@ -5,10 +5,11 @@ import json
 import numpy as np
 import pytest
 
+from core.config_util import ConfigError
 from core.envs.config import EnvConfig, RewardConfig
 from core.envs.feedback import root_feedback, rotation_vector
 from core.envs.imitation import ImitationEnv
-from core.evaluate import frame_errors, metrics_of, root_relative_mpjpe_mm
+from core.evaluate import foot_skating, frame_errors, metrics_of, play_reference, root_relative_mpjpe_mm
 from core.jobs import Budget, load_policy, policy_file, run_training
 from core.jobs.evals import EvalLog, quality_key, read_evals
 from core.ppo import ppo_config
@@ -63,6 +64,22 @@ def test_quality_key_orders_success_frames_then_error_and_residual_force():
     # 10 % of body weight less residual force is worth 40 mm of MPJPE.
     assert quality_key({**base, "mpjpe_mm": 89.0, "residual_force_body_weight_ratio": 0.0}) > quality_key(base)
     assert quality_key({**base, "mpjpe_mm": 91.0, "residual_force_body_weight_ratio": 0.0}) < quality_key(base)
+
+
+def test_the_reference_played_through_the_recorder_gives_contacts_heights_and_its_skating(problem):
+    hum, ref = problem
+    played = play_reference(make(problem, num_envs=1), ref, start=3, frames=40)
+    heights, down = played["foot_height"], played["foot_contact"]
+    assert heights.shape == down.shape == (40, 2)
+    # a foot touches the floor (a MuJoCo contact) only when its lowest shape is at or below it
+    assert down.any() and (heights[down] <= 1e-6).all()
+    assert (heights[~down] > -1e-6).all()
+    # its skating is the horizontal speed of the foot bodies over the frame pairs both down
+    feet = played["foot_index"]
+    assert np.allclose(played["body_pos"][:, feet], ref.body_pos[3:43, feet])
+    pairs = down[1:] & down[:-1]
+    speeds = np.linalg.norm(np.diff(ref.body_pos[3:43, feet, :2], axis=0), axis=2) * ref.fps
+    assert foot_skating(played, ref.fps) == pytest.approx(speeds[pairs].mean())
 
 
 # ---- the tracking-error end of an episode ---------------------------------------------
@@ -172,6 +189,38 @@ def test_evaluations_keep_the_best_policy_and_resume_cleanly(tmp_path):
     assert [(e["iteration"], e["best"], e["mpjpe_mm"]) for e in evals] == [(1, True, 300), (3, True, 80),
                                                                             (5, False, 120)]
     assert json.loads((tmp_path / "best.json").read_text())["iteration"] == 3
+
+
+def test_max_minutes_moves_the_minutes_limit_until_the_job_succeeds():
+    b = Budget(minutes=3, max_minutes=7.5)
+    assert not b.reached(10, 1000, 200.0, succeeded=False) and b.reached(10, 1000, 200.0, succeeded=True)
+    assert not b.reached(10, 1000, 449.0, succeeded=False) and b.reached(10, 1000, 450.0, succeeded=False)
+    assert b.eta_s(10, 1000, 200.0, succeeded=False) == pytest.approx(250.0)
+    assert b.eta_s(10, 1000, 200.0) == 0.0
+    assert Budget(minutes=3).reached(10, 1000, 200.0, succeeded=False)  # no max_minutes: no overtime
+    for bad in ({"iterations": 5, "max_minutes": 2.0}, {"minutes": 3.0, "max_minutes": 2.0}):
+        with pytest.raises(ConfigError, match="max_minutes"):
+            Budget(**bad)
+
+
+def test_a_job_that_has_not_played_its_clip_whole_trains_on_until_it_does_or_max_minutes(tmp_path):
+    """A scripted evaluation (the toy env has no clip): unsuccessful until its fourth."""
+    cfg = ppo_config("fast", **TOY_PPO)
+    scripted = iter([_fake_metrics(False, 10, 300)] * 3 + [_fake_metrics(True, 50, 80)] * 100)
+    res = run_training(PointMassEnv, cfg, Budget(minutes=0.001, max_minutes=1.0), tmp_path / "plays",
+                       evaluate=lambda policy: next(scripted), eval_interval_s=0.0)
+    evals = read_evals(tmp_path / "plays")
+    # interval 0: the first iteration, then in overtime at every iteration until the success
+    assert [e["success"] for e in evals] == [False, False, False, True]
+    assert evals[-1]["iteration"] == res.iteration and res.state == "done" and res.elapsed_s < 60
+    assert res.elapsed_s >= 0.06 and evals[-2]["wall_s"] >= 0.06
+    never = run_training(PointMassEnv, cfg, Budget(minutes=0.001, max_minutes=0.004), tmp_path / "never",
+                         evaluate=lambda policy: _fake_metrics(False, 10, 300), eval_interval_s=0.0)
+    assert never.state == "done" and never.elapsed_s >= 0.24
+    assert read_evals(tmp_path / "never")[-1]["iteration"] == never.iteration  # the last iteration's evaluation
+    # without evaluations nothing says it played: no overtime
+    plain = run_training(PointMassEnv, cfg, Budget(minutes=0.001, max_minutes=1.0), tmp_path / "plain")
+    assert plain.state == "done" and plain.elapsed_s < 0.24
 
 
 def test_eval_log_timing(tmp_path):

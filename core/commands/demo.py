@@ -28,6 +28,16 @@ demo's 3 minutes (both cores, seed 0: from 2.1 min, 80 mm at 3), leaning on the 
 force for about a third of body weight. With the default lift cap (0.2 of body weight) it
 fell at frame 119 at 3 minutes (0.65 M samples): the leap is carried by the force that soon,
 so the demo leaves it uncapped. Not the default: at 10 minutes both cost residual force."""
+DEMO_OVERTIME = 2.5
+"""The ballet demo trains on, up to this many times its minutes, while no evaluation has
+played the clip whole (Budget.max_minutes): on session 17's machine, half as fast as session
+16's (0.29 M samples in 3 minutes on both cores, against 0.66 M), 3 minutes end before
+the clip plays whole; a demo that ends in a fall shows a first-time user nothing."""
+
+
+def demo_budget(minutes):
+    """The ballet demo's budget settings: `minutes`, and overtime until it plays the clip whole."""
+    return {"minutes": float(minutes), "max_minutes": DEMO_OVERTIME * float(minutes)}
 
 
 def add_parser(subparsers):
@@ -87,10 +97,13 @@ def run(args):
     with open(config, "w") as f:
         json.dump({"clip": os.path.abspath(path), **({"asf": os.path.abspath(asf), **DEMO_SETTINGS} if asf else {})},
                   f, indent=1)
-    cmd = [sys.executable, "-m", "core", "train", config, "--job-dir", job, "--minutes", str(args.minutes)]
+    budget = demo_budget(args.minutes) if asf else {"minutes": args.minutes}
+    cmd = [sys.executable, "-m", "core", "train", config, "--job-dir", job] + [
+        f"--{k.replace('_', '-')}={v}" for k, v in budget.items()]
     if os.path.exists(os.path.join(job, "checkpoint.pt")):
         cmd.append("--resume")
-    print(f"training   RFC-Implicit for {args.minutes:g} min in {job} ...", flush=True)
+    overtime = f" (up to {budget['max_minutes']:g} while it has not played the clip whole)" if asf else ""
+    print(f"training   RFC-Implicit for {args.minutes:g} min{overtime} in {job} ...", flush=True)
     subprocess.run(cmd, check=True)
     out = subprocess.run([sys.executable, "-m", "core", "evaluate", job, "--json"], check=True, capture_output=True,
                          text=True).stdout

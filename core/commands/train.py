@@ -19,6 +19,9 @@ def add_parser(subparsers):
     p.add_argument("--samples", type=int, help="budget in environment steps")
     p.add_argument("--minutes", type=float, help="budget in minutes of training")
     p.add_argument("--iterations", type=int, help="budget in PPO iterations")
+    p.add_argument("--max-minutes", type=float,
+                   help="with --minutes: train on, up to this many minutes, while no evaluation has played the "
+                        "clip whole")
     p.add_argument("--preset", choices=("fast", "paper"), help="PPO preset (default fast)")
     p.add_argument("--reward", choices=tuple(REWARD_PRESETS),
                    help="reward preset (default ballet: the paper's plus the root's floor position; "
@@ -75,7 +78,8 @@ def raw_config(args):
     if args.threads:
         env["num_threads"] = args.threads
     raw["env"] = env
-    budget = {k: v for k, v in (("samples", args.samples), ("minutes", args.minutes), ("iterations", args.iterations)) if v}
+    budget = {k: v for k, v in (("samples", args.samples), ("minutes", args.minutes), ("iterations", args.iterations),
+                                ("max_minutes", args.max_minutes)) if v}
     if budget:
         raw["budget"] = budget
     apply_sampling_flags(raw, args)

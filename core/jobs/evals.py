@@ -68,6 +68,8 @@ class EvalLog:
         self.last_wall_s = done[-1]["wall_s"] if done else None
         best = best_record(job_dir)
         self.best_key = key(best) if best else None
+        self.succeeded = bool(best and best.get("success"))
+        """Whether an evaluation so far played the clip whole (Budget.max_minutes)."""
 
     def due(self, wall_s, final=False):
         """Whether to evaluate after an iteration ending at wall_s seconds of training: the
@@ -85,6 +87,7 @@ class EvalLog:
         record = _clean({"iteration": iteration, "samples": samples, "wall_s": wall_s, **metrics, **(extra or {})})
         key = self.key(record)
         record["best"] = self.best_key is None or key > self.best_key
+        self.succeeded = self.succeeded or bool(record.get("success"))
         if record["best"]:
             self.best_key = key
             save_policy(self.job_dir, ppo, {"iteration": iteration, "samples": samples}, name=BEST, meta_name=None)

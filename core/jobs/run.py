@@ -229,7 +229,10 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
             T = ppo.rollout_length(sampling.num_envs)
             aborted = False
             session_start, base_elapsed = time.monotonic(), elapsed
-            while not budget.reached(iteration, samples, elapsed) and not stop():
+            def succeeded():  # Budget.max_minutes: no evaluations, no overtime
+                return evals is None or evals.succeeded
+
+            while not budget.reached(iteration, samples, elapsed, succeeded()) and not stop():
                 t0 = time.monotonic()
                 restarts_before = sampling.worker_restarts
                 rollout = sampling.collect(ppo, T, should_stop=stop,
@@ -247,14 +250,18 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                 samples += rollout.num_samples
                 elapsed = base_elapsed + (t2 - session_start)
                 record = _record(iteration, samples, elapsed, rollout, losses, t1 - t0, t2 - t1,
-                                 budget.eta_s(iteration, samples, elapsed),
+                                 budget.eta_s(iteration, samples, elapsed, succeeded()),
                                  worker_restarts=sampling.worker_restarts - restarts_before)
                 # Progress first, checkpoint second: a kill in between leaves a line newer
                 # than the checkpoint, which a resume drops (never a gap in the numbering).
                 append_progress(job_dir, record)
                 save_checkpoint(job_dir, ppo, sampling, meta_now())
                 st.write_status(job_dir, st.RUNNING, iteration=iteration, samples=samples)
-                if evals is not None and not stop() and evals.due(elapsed, budget.reached(iteration, samples, elapsed)):
+                ends = budget.reached(iteration, samples, elapsed, succeeded())
+                # past `minutes` only because no evaluation has played the clip whole (Budget.max_minutes):
+                # evaluations only at the end (interval 0) would never see it play
+                overtime = not ends and budget.reached(iteration, samples, elapsed) and evals is not None
+                if evals is not None and not stop() and (evals.due(elapsed, ends) or overtime and evals.interval_s == 0):
                     trained_at = {"residual_weight": curriculum.weight} if curriculum else {}
                     record["eval"] = evals.run(ppo, iteration, samples, elapsed, extra=trained_at)
                     if curriculum is not None:
@@ -267,7 +274,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                 # (normalizer, maybe a part-done update) is newer than the checkpoint. The
                 # final policy must match the checkpoint a resume continues from.
                 ppo.load_state_dict(load_checkpoint(job_dir)[1])
-            final = st.CANCELLED if stop() and not budget.reached(iteration, samples, elapsed) else st.DONE
+            final = st.CANCELLED if stop() and not budget.reached(iteration, samples, elapsed, succeeded()) else st.DONE
             save_policy(job_dir, ppo, {"iteration": iteration, "samples": samples, "config_hash": cfg_hash})
             st.write_status(job_dir, final, iteration=iteration, samples=samples,
                             stopped_by_signal=signal_flag.signum)
