@@ -11,6 +11,9 @@ reference through the same contact test, then prints per foot:
   - the root's height against the reference's (a crouching humanoid puts its feet down where
     the reference's swing above the floor), and the reference's lowest foot per frame (a
     clip whose feet go into the floor, or hover, has no one right height);
+  - the skating again as the slip of the foot's lowest corner (the same corner of its box at
+    both frames of a pair): a foot that pivots on its edge, as in a pirouette, moves its body
+    origin (the ankle, what the skating figure follows) without sliding where it touches;
   - the frame pairs that slide fastest.
 Reads the job folder only (nothing is written). Session 17, 05_06 seed 1 (0.97 M samples):
 left foot down 50 % of frames against the reference's 15 %, 68 % of the sliding (summed
@@ -78,6 +81,8 @@ def main():
           f"{np.percentile(low, 5):.0f} / {np.median(low):.0f} / {np.percentile(low, 95):.0f}; "
           f"{(low < -10).mean():.0%} of frames more than 10 mm into it, {(low > 20).mean():.0%} over 20 mm above")
     names = reference.body_names
+    print(f"slip of the lowest corner of a foot that is down (core.evaluate.corner_slip): simulation "
+          f"{metrics['foot_slip_m_s']:.3f} m/s, the reference {metrics['ref_foot_slip_m_s']:.3f}")
     total = sum(s["sum_m_s"] for row in skating_split(sim, ref, reference.fps) for s in row["split"].values())
     for row in skating_split(sim, ref, reference.fps):
         print(f"{names[row['body']]}: down in {row['sim_down']:.0%} of frames (the reference's {row['ref_down']:.0%})")

@@ -6,7 +6,10 @@ Trains each clip of a fixed set with the defaults (or a variant's settings) as
 policy evaluated so far, the one Bake would use then: success (the whole clip without a fall,
 no frame's mean joint error above 0.3 m), world and root-relative MPJPE, residual force
 (mean, as a share of body weight, and peak), foot skating of the simulation and of the
-reference itself (same measure), ground penetration, and the samples trained by then.
+reference itself (same measure), the slip of the feet where they touch (the lowest corner of
+each foot's box: core.evaluate.corner_slip; a foot pivoting on its edge moves its ankle,
+which the skating figure follows, without sliding), ground penetration, and the samples
+trained by then.
 
 Run: .venv/bin/python bench/bench_quality.py [--minutes 10 | --samples N] [--marks 1 3 5 10]
      [--clips 05_06 05_13 90_05 02_01 bandai_walk 35_17 synthetic] [--seeds 0]
@@ -120,11 +123,12 @@ def fmt(r):
     return (f"{r['variant']:10s} {r['clip']:12s} {r['seed']:4d} {r['minutes']:5g} {r['samples'] / 1e6:7.2f} {ok:>8s} "
             f"{r['mpjpe_mm']:7.0f} {r['mpjpe_root_mm']:6.0f} {100 * r['residual_force_body_weight_ratio']:6.1f} "
             f"{r['residual_force_peak_n']:6.0f} {r['foot_skating_m_s']:6.2f} {r.get('ref_foot_skating_m_s', 0):6.2f} "
+            f"{r.get('foot_slip_m_s', float('nan')):6.2f} {r.get('ref_foot_slip_m_s', float('nan')):6.2f} "
             f"{r['ground_penetration_mm']:6.0f}")
 
 
 HEADER = (f"{'variant':10s} {'clip':12s} {'seed':>4s} {'mark':>5s} {'Msmpl':>7s} {'success':>8s} {'world':>7s} "
-          f"{'root':>6s} {'res%BW':>6s} {'peakN':>6s} {'skate':>6s} {'refsk':>6s} {'pen':>6s}")
+          f"{'root':>6s} {'res%BW':>6s} {'peakN':>6s} {'skate':>6s} {'refsk':>6s} {'slip':>6s} {'refsl':>6s} {'pen':>6s}")
 
 
 def main():

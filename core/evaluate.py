@@ -187,6 +187,37 @@ def foot_skating(run, fps, pairs=None):
     return float(np.mean(speeds)) if speeds else 0.0
 
 
+BOX_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+
+
+def corner_slip(model, qpos, geoms, fps):
+    """(F - 1, feet) horizontal speed, m/s, of each foot's lowest box corner from frame k to
+    k + 1 (the same corner of the box at both): what slides where the foot touches, not the
+    ankle's swing about a planted edge (a pirouette on the ball of the foot, a heel-to-toe
+    roll), which foot_skating counts. qpos (F, nq); geoms: per foot, its geom ids, the first
+    a box (the humanoid's foot: core.humanoid.builder)."""
+    data = mujoco.MjData(model)
+    boxes = [int(ids[0]) for ids in geoms]
+    local = BOX_CORNERS[None] * model.geom_size[boxes][:, None]  # (feet, 8, 3)
+    corners = np.empty((len(qpos), len(boxes), 8, 3))
+    for t, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        rot = data.geom_xmat[boxes].reshape(-1, 3, 3)
+        corners[t] = data.geom_xpos[boxes][:, None] + np.einsum("fij,fcj->fci", rot, local)
+    lowest = corners[:-1, :, :, 2].argmin(axis=2)[:, :, None, None]  # the corner on the floor at frame k
+    step = (np.take_along_axis(corners[1:], lowest, axis=2) - np.take_along_axis(corners[:-1], lowest, axis=2))[:, :, 0]
+    return np.linalg.norm(step[:, :, :2], axis=2) * fps
+
+
+def foot_slip(model, qpos, geoms, foot_contact, fps):
+    """Mean corner_slip (m/s) over the frame pairs in which a foot touches the floor at both
+    frames; foot_contact (F, feet) bool. 0 when no foot is down twice in a row."""
+    down = np.asarray(foot_contact, dtype=bool)
+    pairs = down[1:] & down[:-1]
+    return float(corner_slip(model, qpos, geoms, fps)[pairs].mean()) if pairs.any() else 0.0
+
+
 def evaluate_policy(job, humanoid, reference, policy, where="the policy"):
     """Play `policy` (obs -> mean action) over the whole clip from frame 0 without start
     noise, in the job's evaluation physics (evaluation.physics_refine); -> (play() record,
@@ -199,7 +230,13 @@ def evaluate_policy(job, humanoid, reference, policy, where="the policy"):
     policy.check_fits(env, where)
     run = play(env, policy)
     frames = run["body_pos"].shape[0]
-    metrics = metrics_of(run, reference, humanoid.mass_kg, reference_run=play_reference(env, reference, frames=frames))
+    reference_run = play_reference(env, reference, frames=frames)
+    metrics = metrics_of(run, reference, humanoid.mass_kg, reference_run=reference_run)
+    geoms = foot_geoms(env.model, [int(humanoid.body_ids[k]) for k in run["foot_index"]])
+    if all(len(g) and env.model.geom_type[g[0]] == mujoco.mjtGeom.mjGEOM_BOX for g in geoms):
+        metrics["foot_slip_m_s"] = round(foot_slip(env.model, run["qpos"], geoms, run["foot_contact"], reference.fps), 4)
+        metrics["ref_foot_slip_m_s"] = round(foot_slip(env.model, reference.qpos[:frames], geoms,
+                                                       reference_run["foot_contact"], reference.fps), 4)
     return run, metrics
 
 

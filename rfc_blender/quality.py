@@ -105,6 +105,10 @@ def report(metrics):
         ref = metrics.get("ref_foot_skating_m_s")
         lines.append(f"foot skating:    {metrics['foot_skating_m_s']:.2f} m/s"
                      + (f" (the reference's own: {ref:.2f} m/s)" if ref is not None else ""))
+    if metrics.get("foot_slip_m_s") is not None:  # where the feet touch: a pivot on the ball of the foot is no slip
+        ref = metrics.get("ref_foot_slip_m_s")
+        lines.append(f"foot slip:       {metrics['foot_slip_m_s']:.2f} m/s where a foot touches the floor"
+                     + (f" (the reference's own: {ref:.2f} m/s)" if ref is not None else ""))
     if metrics.get("ground_penetration_mm") is not None:
         ref = metrics.get("ref_ground_penetration_mm")
         lines.append(f"penetration:     {metrics['ground_penetration_mm']:.0f} mm into the floor at most"

@@ -61,6 +61,9 @@ def test_report_of_metrics():
     assert "277 mm world, 92 mm root-relative" in lines[1] and "43% of body weight (300 N), peak 466 N" in lines[2]
     assert "0.27 m/s (the reference's own: 0.05 m/s)" in lines[3] and "23 mm" in lines[4]
     assert len(quality.report({"success": True, "mpjpe_mm": 50.0})) == 3, "missing figures are left out"
+    slip = quality.report(dict(METRICS, foot_slip_m_s=0.04, ref_foot_slip_m_s=0.42))
+    assert "foot slip:       0.04 m/s where a foot touches the floor (the reference's own: 0.42 m/s)" == slip[4]
+    assert "23 mm" in slip[5]
 
 
 def _touch(path, t):

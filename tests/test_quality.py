@@ -9,7 +9,9 @@ from core.config_util import ConfigError
 from core.envs.config import EnvConfig, RewardConfig
 from core.envs.feedback import root_feedback, rotation_vector
 from core.envs.imitation import ImitationEnv
-from core.evaluate import foot_skating, frame_errors, metrics_of, play_reference, root_relative_mpjpe_mm
+from core.evaluate import (corner_slip, foot_geoms, foot_skating, frame_errors, metrics_of, play_reference,
+                           root_relative_mpjpe_mm)
+from core.rotations import axis_angle_matrix, matrix_to_quat, quat_mul
 from core.jobs import Budget, load_policy, policy_file, run_training
 from core.jobs.evals import EvalLog, quality_key, read_evals
 from core.ppo import ppo_config
@@ -80,6 +82,34 @@ def test_the_reference_played_through_the_recorder_gives_contacts_heights_and_it
     pairs = down[1:] & down[:-1]
     speeds = np.linalg.norm(np.diff(ref.body_pos[3:43, feet, :2], axis=0), axis=2) * ref.fps
     assert foot_skating(played, ref.fps) == pytest.approx(speeds[pairs].mean())
+
+
+def test_corner_slip_is_zero_for_a_foot_pivoting_on_its_corner_and_the_speed_of_one_that_slides(problem):
+    import mujoco
+
+    hum, ref = problem
+    model, data = hum.model, mujoco.MjData(hum.model)
+    feet = [k for k, p in enumerate(hum.plan) if p.role == "foot"]
+    geoms = foot_geoms(model, [int(hum.body_ids[k]) for k in feet])
+    q0 = ref.qpos[40].copy()
+    data.qpos[:] = q0
+    mujoco.mj_kinematics(model, data)
+    box = int(geoms[0][0])
+    size, centre, rot = model.geom_size[box], data.geom_xpos[box].copy(), data.geom_xmat[box].reshape(3, 3)
+    corners = centre + (np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * size) @ rot.T
+    pivot = corners[corners[:, 2].argmin()]
+    # the whole body turned 0.3 rad about the vertical through the first foot's lowest corner
+    turn = axis_angle_matrix([0.0, 0.0, 1.0], 0.3)
+    q1 = q0.copy()
+    q1[:3] = pivot + turn @ (q0[:3] - pivot)
+    q1[3:7] = quat_mul(matrix_to_quat(turn), q0[3:7])
+    slid = q0.copy()
+    slid[0] += 0.01  # one frame later, 1 cm along x: 0.3 m/s at 30 Hz
+    pivoting = corner_slip(model, np.stack([q0, q1]), geoms, 30.0)
+    assert pivoting.shape == (1, 2) and pivoting[0, 0] < 1e-9
+    ankle = np.linalg.norm((q1[:3] - q0[:3])[:2])  # the root swings round the pivot; so does the ankle
+    assert ankle > 0.01 and pivoting[0, 1] > 0.1
+    assert corner_slip(model, np.stack([q0, slid]), geoms, 30.0) == pytest.approx(np.full((1, 2), 0.3))
 
 
 # ---- the tracking-error end of an episode ---------------------------------------------
