@@ -227,6 +227,7 @@ def test_max_minutes_moves_the_minutes_limit_until_the_job_succeeds():
     assert not b.reached(10, 1000, 449.0, succeeded=False) and b.reached(10, 1000, 450.0, succeeded=False)
     assert b.eta_s(10, 1000, 200.0, succeeded=False) == pytest.approx(250.0)
     assert b.eta_s(10, 1000, 200.0) == 0.0
+    assert b.eta_s(10, 1000, 100.0, succeeded=False) == pytest.approx(80.0)  # to `minutes` first
     assert Budget(minutes=3).reached(10, 1000, 200.0, succeeded=False)  # no max_minutes: no overtime
     for bad in ({"iterations": 5, "max_minutes": 2.0}, {"minutes": 3.0, "max_minutes": 2.0}):
         with pytest.raises(ConfigError, match="max_minutes"):

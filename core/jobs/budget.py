@@ -55,7 +55,8 @@ class Budget:
         if iteration <= 0 or elapsed_s <= 0:
             return None
         etas = []
-        minutes = self.minutes_limit(succeeded)
+        # to `minutes` first (it may succeed by then); past it, to what it trains on to
+        minutes = self.minutes_limit(succeeded or self.minutes is None or elapsed_s < 60.0 * self.minutes)
         if self.samples is not None:
             etas.append((self.samples - samples) / (samples / elapsed_s))
         if minutes is not None:
