@@ -30,9 +30,10 @@ fell at frame 119 at 3 minutes (0.65 M samples): the leap is carried by the forc
 so the demo leaves it uncapped. Not the default: at 10 minutes both cost residual force."""
 DEMO_OVERTIME = 2.5
 """The ballet demo trains on, up to this many times its minutes, while no evaluation has
-played the clip whole (Budget.max_minutes): on session 17's machine, half as fast as session
-16's (0.29 M samples in 3 minutes on both cores, against 0.66 M), 3 minutes end before
-the clip plays whole; a demo that ends in a fall shows a first-time user nothing."""
+played the clip whole (Budget.max_minutes): a demo that ends in a fall shows a first-time user
+nothing. On session 17's machine, half as fast as session 13's (0.34 M samples in 3 minutes on
+both cores, against 0.66 M), the 3-minute evaluation fell at frame 125 of 222; it played the
+clip whole at 5:16 (0.59 M samples, 90 / 55 mm)."""
 
 
 def demo_budget(minutes):
