@@ -35,7 +35,7 @@ class Budget:
             if v is not None and v <= 0:
                 raise ConfigError(f"Budget: {name} must be positive, got {v}")
         if self.max_minutes is not None and (self.minutes is None or self.max_minutes < self.minutes):
-            raise ConfigError(f"Budget: max_minutes ({self.max_minutes}) needs minutes, and not more than it "
+            raise ConfigError(f"Budget: max_minutes ({self.max_minutes}) needs minutes, and at least as many "
                               f"(minutes: {self.minutes})")
 
     def minutes_limit(self, succeeded=True):

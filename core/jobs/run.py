@@ -229,6 +229,7 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
             T = ppo.rollout_length(sampling.num_envs)
             aborted = False
             session_start, base_elapsed = time.monotonic(), elapsed
+
             def succeeded():  # Budget.max_minutes: no evaluations, no overtime
                 return evals is None or evals.succeeded
 
