@@ -27,15 +27,10 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from core.evaluate import EVALUATION_ENV, evaluate_policy, play_reference  # noqa: E402
+from core.evaluate import EVALUATION_ENV, evaluate_policy, pair_speeds, play_reference  # noqa: E402
 from core.jobs import policy_file  # noqa: E402
 from core.jobs.checkpoint import load_policy  # noqa: E402
 from core.training import build_problem, make_env, read_config_file  # noqa: E402
-
-
-def pair_speeds(body_pos, fps):
-    """(F - 1, B) horizontal speed of each body between frames k and k + 1, m/s; body_pos (F, B, 3) m."""
-    return np.linalg.norm(np.diff(body_pos[:, :, :2], axis=0), axis=2) * fps
 
 
 def skating_split(sim, ref, fps):
@@ -83,8 +78,9 @@ def main():
     names = reference.body_names
     print(f"slip of the lowest corner of a foot that is down (core.evaluate.corner_slip): simulation "
           f"{metrics['foot_slip_m_s']:.3f} m/s, the reference {metrics['ref_foot_slip_m_s']:.3f}")
-    total = sum(s["sum_m_s"] for row in skating_split(sim, ref, reference.fps) for s in row["split"].values())
-    for row in skating_split(sim, ref, reference.fps):
+    rows = skating_split(sim, ref, reference.fps)
+    total = sum(s["sum_m_s"] for row in rows for s in row["split"].values())
+    for row in rows:
         print(f"{names[row['body']]}: down in {row['sim_down']:.0%} of frames (the reference's {row['ref_down']:.0%})")
         for name, s in row["split"].items():
             where = "reference foot down too" if name == "ref_down" else "reference foot in the air"

@@ -173,16 +173,21 @@ def metrics_of(run, reference, mass_kg, start=0, reference_run=None):
     }
 
 
+def pair_speeds(body_pos, fps):
+    """(F - 1, B) horizontal speed of each body from frame k to k + 1, m/s; body_pos (F, B, 3) m."""
+    return np.linalg.norm(np.diff(body_pos[:, :, :2], axis=0), axis=2) * fps
+
+
 def foot_skating(run, fps, pairs=None):
     """Mean horizontal speed (m/s) of a foot between two frames in which it touches the floor;
     pairs: optional (F - 1,) bool, the frame pairs (k, k + 1) to count."""
-    feet, pos = run["foot_contact"], run["body_pos"]
+    feet = run["foot_contact"]
     speeds = []
     for k, b in enumerate(run["foot_index"]):
         both = feet[1:, k] & feet[:-1, k]
         if pairs is not None:
             both = both & pairs
-        v = np.linalg.norm(np.diff(pos[:, b, :2], axis=0), axis=1) * fps
+        v = pair_speeds(run["body_pos"][:, [b]], fps)[:, 0]
         speeds.extend(v[both].tolist())
     return float(np.mean(speeds)) if speeds else 0.0
 

@@ -259,6 +259,9 @@ def test_eval_log_timing(tmp_path):
     assert log.due(1.0)  # nothing evaluated yet: the first iteration
     log.last_wall_s = 1.0
     assert not log.due(20.0) and log.due(31.5) and log.due(2.0, final=True)
+    assert not log.due(20.0, overtime=True), "in overtime, still every interval_s"
+    log.interval_s = 0.0
+    assert not log.due(20.0) and log.due(20.0, overtime=True), "interval 0: every iteration of overtime"
 
 
 # ---- adaptive starts ------------------------------------------------------------------

@@ -71,10 +71,13 @@ class EvalLog:
         self.succeeded = bool(best and best.get("success"))
         """Whether an evaluation so far played the clip whole (Budget.max_minutes)."""
 
-    def due(self, wall_s, final=False):
+    def due(self, wall_s, final=False, overtime=False):
         """Whether to evaluate after an iteration ending at wall_s seconds of training: the
-        first iteration (a job is usable from then on), every interval_s, and the last."""
-        if final or self.last_wall_s is None:
+        first iteration (a job is usable from then on), every interval_s, and the last.
+        overtime: the job trains past its minutes only because no evaluation has played its
+        clip whole (Budget.max_minutes); with interval 0 (only at the end) it evaluates after
+        every iteration then, or it would never see the clip played."""
+        if final or self.last_wall_s is None or overtime and self.interval_s == 0:
             return True
         return self.interval_s > 0 and wall_s - self.last_wall_s >= self.interval_s
 

@@ -259,10 +259,8 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                 save_checkpoint(job_dir, ppo, sampling, meta_now())
                 st.write_status(job_dir, st.RUNNING, iteration=iteration, samples=samples)
                 ends = budget.reached(iteration, samples, elapsed, succeeded())
-                # past `minutes` only because no evaluation has played the clip whole (Budget.max_minutes):
-                # evaluations only at the end (interval 0) would never see it play
-                overtime = not ends and budget.reached(iteration, samples, elapsed) and evals is not None
-                if evals is not None and not stop() and (evals.due(elapsed, ends) or overtime and evals.interval_s == 0):
+                overtime = not ends and budget.reached(iteration, samples, elapsed)  # Budget.max_minutes
+                if evals is not None and not stop() and evals.due(elapsed, ends, overtime):
                     trained_at = {"residual_weight": curriculum.weight} if curriculum else {}
                     record["eval"] = evals.run(ppo, iteration, samples, elapsed, extra=trained_at)
                     if curriculum is not None:
