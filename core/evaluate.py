@@ -70,6 +70,13 @@ def foot_geoms(model, feet):
     return [np.flatnonzero(model.geom_bodyid == f) for f in feet]
 
 
+def box_foot_geoms(model, feet):
+    """foot_geoms of the foot body ids `feet` when each foot's first geom is a box (what
+    corner_slip measures), else None."""
+    geoms = foot_geoms(model, feet)
+    return geoms if all(len(g) and model.geom_type[g[0]] == mujoco.mjtGeom.mjGEOM_BOX for g in geoms) else None
+
+
 def foot_heights(model, data, geoms):
     """Lowest world z (m) of each foot's collision shapes (`geoms`: foot_geoms), after
     kinematics: the gait figures' stance (core.synthesis.gait), the same for simulation and mocap."""
@@ -215,12 +222,15 @@ def corner_slip(model, qpos, geoms, fps):
     return np.linalg.norm(step[:, :, :2], axis=2) * fps
 
 
-def foot_slip(model, qpos, geoms, foot_contact, fps):
+def foot_slip(model, qpos, geoms, foot_contact, fps, pairs=None):
     """Mean corner_slip (m/s) over the frame pairs in which a foot touches the floor at both
-    frames; foot_contact (F, feet) bool. 0 when no foot is down twice in a row."""
+    frames; foot_contact (F, feet) bool; pairs: optional (F - 1,) bool, the frame pairs to
+    count. 0 when no foot is down twice in a row."""
     down = np.asarray(foot_contact, dtype=bool)
-    pairs = down[1:] & down[:-1]
-    return float(corner_slip(model, qpos, geoms, fps)[pairs].mean()) if pairs.any() else 0.0
+    both = down[1:] & down[:-1]
+    if pairs is not None:
+        both = both & np.asarray(pairs, dtype=bool)[:, None]
+    return float(corner_slip(model, qpos, geoms, fps)[both].mean()) if both.any() else 0.0
 
 
 def evaluate_policy(job, humanoid, reference, policy, where="the policy"):
@@ -237,8 +247,8 @@ def evaluate_policy(job, humanoid, reference, policy, where="the policy"):
     frames = run["body_pos"].shape[0]
     reference_run = play_reference(env, reference, frames=frames)
     metrics = metrics_of(run, reference, humanoid.mass_kg, reference_run=reference_run)
-    geoms = foot_geoms(env.model, [int(humanoid.body_ids[k]) for k in run["foot_index"]])
-    if all(len(g) and env.model.geom_type[g[0]] == mujoco.mjtGeom.mjGEOM_BOX for g in geoms):
+    geoms = box_foot_geoms(env.model, [int(humanoid.body_ids[k]) for k in run["foot_index"]])
+    if geoms is not None:
         metrics["foot_slip_m_s"] = round(foot_slip(env.model, run["qpos"], geoms, run["foot_contact"], reference.fps), 4)
         metrics["ref_foot_slip_m_s"] = round(foot_slip(env.model, reference.qpos[:frames], geoms,
                                                        reference_run["foot_contact"], reference.fps), 4)

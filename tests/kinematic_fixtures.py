@@ -10,6 +10,8 @@ CLIP_NAMES = ["dataset-2_walk_normal_001.bvh", "dataset-2_walk_normal_002.bvh",
               "dataset-2_walk-turn-right_normal_004.bvh", "dataset-2_walk-turn-right_normal_003.bvh"]
 TINY_EVAL_SECONDS = 3.0
 """Synthesis a tiny dual job plays at each of its evaluations (core.synthesis.gait_eval)."""
+TINY_DUAL_PPO = {"samples_per_iter": 256, "minibatch_size": 128, "epochs": 1}
+"""PPO iterations of a tiny dual job: 64 steps of its 4 envs (the tests are about the pipeline)."""
 TINY_NETS = {"cvae": {"enc_hidden": 32, "dec_hidden": 48, "mlp_hidden": 32, "z_dim": 8, "batch_size": 16},
              "erd": {"hidden": 32, "batch_size": 16},
              "aclstm": {"hidden": 32, "layers": 2, "batch_size": 16}}
@@ -42,7 +44,8 @@ def train_tiny_dual(root):
     assert proc.returncode == 0, proc.stderr
     dual = root / "control"
     dual_cfg = root / "control.json"  # a short evaluation: the tiny job's falls, not a crowd's
-    dual_cfg.write_text(json.dumps({"kinematic": str(kin), "evaluation": {"seconds": TINY_EVAL_SECONDS}}))
+    dual_cfg.write_text(json.dumps({"kinematic": str(kin), "evaluation": {"seconds": TINY_EVAL_SECONDS},
+                                    "ppo": TINY_DUAL_PPO}))
     proc = core("train-dual", dual_cfg, "--job-dir", dual, "--iterations", 2, "--envs", 4, "--threads", 1)
     assert proc.returncode == 0, proc.stderr
     return dual

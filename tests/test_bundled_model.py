@@ -104,7 +104,8 @@ def test_gait_and_table1_of_the_shipped_model_read_its_packed_clips(tmp_path):
     model = model_copy(tmp_path / "model")
     proc = core("gait", "--model", model, "--json")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["pooled"]["clips"] == 41
+    pooled = json.loads(proc.stdout)["pooled"]
+    assert pooled["clips"] == 41 and 0.2 < pooled["foot_slip_m_s"] < pooled["foot_skating_m_s"]
     proc = core("forecast-eval", model / "kinematic", "--samples", 2, "--stride", 30, "--json")
     assert proc.returncode == 0, proc.stderr
     info = json.loads(proc.stdout)["info"]

@@ -5,7 +5,7 @@ import pytest
 
 from core.kinematic.poses import yaw_quat
 from core.rotations import quat_mul
-from core.synthesis.gait import FIGURES, foot_sides, gait_figures, moving_pairs
+from core.synthesis.gait import FIGURES, SLIP, foot_sides, gait_figures, moving_pairs, pooled
 
 
 def circle_walk(frames=301, fps=30.0, speed=1.2, radius=3.0, restart_at=None):
@@ -76,12 +76,24 @@ def test_clip_gait_of_cmu_walks_on_the_humanoid():
 
     path = ROOT / "models" / "cmu_locomotion" / "clips.npz"  # the shipped model's clips, packed
     data = clipset_data(load_clipset(path), path, ["35_01.bvh", "35_02.bvh"])
-    figs = [gait_figures(clip_run(data.humanoid, q, data.fps)) for q in data.qpos]
+    figs = [gait_figures(clip_run(data.humanoid, q, data.fps), data.humanoid) for q in data.qpos]
     for f in figs:
         assert 1.0 < f["speed_m_s"] < 1.4
         assert abs(f["net_turn_rad_s"]) < 0.1
         assert 40 < f["stance_left_pct"] < 80 and 25 < f["stance_right_pct"] < 80
         assert f["foot_skating_m_s"] < 0.5
+        assert 0.1 < f[SLIP] < 0.5
+    assert SLIP not in gait_figures(clip_run(data.humanoid, data.qpos[0], data.fps)), "no humanoid, no slip"
+    without = {k: v for k, v in figs[1].items() if k != SLIP}
+    assert SLIP in pooled(figs, [1, 1]) and SLIP not in pooled([figs[0], without], [1, 1])
+
+    # By hand: one standing pose held still slips 0; moved 1 cm a frame (30 Hz) it slips 0.3 m/s
+    q = data.qpos[0][np.argmin(clip_run(data.humanoid, data.qpos[0], data.fps)["foot_height"].min(axis=1))]
+    still = np.repeat(q[None], 10, axis=0)
+    assert gait_figures(clip_run(data.humanoid, still, 30.0), data.humanoid)[SLIP] == pytest.approx(0.0, abs=1e-9)
+    moved = still.copy()
+    moved[:, 0] += 0.01 * np.arange(10)
+    assert gait_figures(clip_run(data.humanoid, moved, 30.0), data.humanoid)[SLIP] == pytest.approx(0.3, rel=1e-6)
 
 
 def test_running_share_counts_the_time_spent_above_a_run_s_pace():
@@ -93,6 +105,8 @@ def test_running_share_counts_the_time_spent_above_a_run_s_pace():
     assert fig["running_pct"] == pytest.approx(50.0, abs=4.0), "half the time, give or take the 1 s average"
     assert fig["walk_speed_m_s"] == pytest.approx(1.2, rel=0.02), "the walk's own pace, the run left out"
     assert gait_figures(circle_walk(speed=1.9))["running_pct"] == 0.0, "a brisk walk is no run"
+    short = gait_figures(circle_walk(frames=10, speed=3.2, radius=50.0))  # a third of the 1 s window
+    assert short["running_pct"] == 100.0 and short["walk_speed_m_s"] == 0.0
     restarted = circle_walk(speed=3.0, restart_at=150)
     assert gait_figures(restarted)["running_pct"] == 100.0, "the restart's jump is not a sprint, and no gap"
     assert gait_figures(restarted)["walk_speed_m_s"] == 0.0, "no walking at all"

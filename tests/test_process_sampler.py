@@ -97,8 +97,11 @@ def _alive(pid):
 
 
 def _start_cli_job(job_dir):
-    cmd = [sys.executable, "-m", "core", "train", "--clip", str(mocap("cmu/amc/05_06.amc")),
-           "--asf", str(mocap("cmu/asf/08.asf")), "--iterations", "50", "--envs", "4", "--threads", "1",
+    # Small iterations (256 samples, one epoch): the test is about processes, not learning.
+    config = job_dir.parent / f"{job_dir.name}.json"
+    config.write_text(json.dumps({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
+                                  "ppo": {"samples_per_iter": 256, "minibatch_size": 128, "epochs": 1}}))
+    cmd = [sys.executable, "-m", "core", "train", str(config), "--iterations", "50", "--envs", "4", "--threads", "1",
            "--backend", "processes", "--workers", "2", "--job-dir", str(job_dir), "--quiet"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     deadline = time.time() + 120

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from kinematic_fixtures import TINY_EVAL_SECONDS, core, train_tiny_dual
+from kinematic_fixtures import TINY_DUAL_PPO, TINY_EVAL_SECONDS, core, train_tiny_dual
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +104,7 @@ def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
         assert fig["frames"] == 121 and fig["realtime_factor"] > 1
         assert fig["falls"] >= fig["flights"] + fig["blowups"] and fig["residual_force_mean_n"] >= 0
         assert fig["speed_m_s"] >= 0 and fig["foot_skating_m_s"] >= 0 and abs(fig["net_turn_rad_s"]) < 30
+        assert fig["foot_slip_m_s"] >= 0, "the humanoid's feet are boxes: their corners' slip is a figure"
         with np.load(out) as z:
             for key in ("qpos", "body_pos", "body_quat", "residual_force", "residual_point", "foot_contact", "body_names", "fps"):
                 assert key in z.files, key
@@ -116,7 +117,9 @@ def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
 def test_train_dual_warm_starts_with_longer_episodes(dual_job, tmp_path):
     from core.jobs import load_checkpoint
 
-    proc = core("train-dual", "--job-dir", tmp_path / "longer", "--init-from", dual_job,
+    config = tmp_path / "longer.json"
+    config.write_text(json.dumps({"kinematic": "unused: --kinematic gives it", "ppo": TINY_DUAL_PPO}))
+    proc = core("train-dual", config, "--job-dir", tmp_path / "longer", "--init-from", dual_job,
                 "--kinematic", json.loads((dual_job / "config.json").read_text())["kinematic"],
                 "--segments", 8, "--iterations", 1, "--envs", 4, "--threads", 1, "--quiet")
     assert proc.returncode == 0, proc.stderr

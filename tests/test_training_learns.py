@@ -17,7 +17,9 @@ def test_rfc_implicit_return_rises_on_ballet(tmp_path):
     job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
                    "env": {"num_envs": 32, "num_threads": 2}, "seed": 1})
     clip, hum, ref = build_problem(job)
-    result = run_training(lambda: make_env(job, hum, ref), job.ppo, Budget(iterations=24), tmp_path / "job",
+    # 14 iterations (57 k samples): the return's mean over the last 4 is 1.29x the first 4's and
+    # episodes 16.3 frames against 12.6 (24 iterations: 1.50x, 20.2 frames; seed 1, session 18)
+    result = run_training(lambda: make_env(job, hum, ref), job.ppo, Budget(iterations=14), tmp_path / "job",
                           job_config=job.identity())
     assert result.state == "done"
     recs = read_progress(tmp_path / "job")

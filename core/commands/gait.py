@@ -3,7 +3,7 @@ measured with the ruler of `synthesize --json` (core.synthesis.gait), so that a 
 walk can be compared with the data it learned from."""
 import json
 
-from ..synthesis.gait import FIGURES
+from ..synthesis.gait import FIGURES, SLIP
 
 
 def add_parser(subparsers):
@@ -47,7 +47,8 @@ def measure(data):
 
     rows = []
     for name, q in zip(data.names, data.qpos):
-        rows.append(dict(clip=name, frames=int(q.shape[0]), **gait_figures(clip_run(data.humanoid, q, data.fps))))
+        rows.append(dict(clip=name, frames=int(q.shape[0]),
+                         **gait_figures(clip_run(data.humanoid, q, data.fps), data.humanoid)))
     return rows, dict(clips=len(rows), frames=sum(r["frames"] for r in rows),
                       **pooled(rows, [r["frames"] for r in rows]))
 
@@ -66,7 +67,7 @@ def run(args):
     if args.json:
         print(json.dumps({"clips": rows, "pooled": total}))
         return 0
-    cols = ("frames",) + FIGURES
+    cols = ("frames",) + FIGURES + ((SLIP,) if SLIP in total else ())
     print(f"{'clip':14s} " + " ".join(f"{c[:16]:>16s}" for c in cols))
     for r in rows + [dict(total, clip=f"all ({total['clips']})")]:
         print(f"{r['clip'][:14]:14s} " + " ".join(f"{r[c]:16.3f}" if c != "frames" else f"{r[c]:16d}" for c in cols))

@@ -30,6 +30,10 @@ runs 2.95-3.35."""
 RUN_WINDOW_S = 1.0
 FIGURES = ("speed_m_s", "net_turn_rad_s", "yaw_rate_rad_s", "foot_skating_m_s", "stance_left_pct",
            "stance_right_pct", "running_pct", "walk_speed_m_s")
+SLIP = "foot_slip_m_s"
+"""The figure gait_figures adds when it is given the humanoid (box feet): what a standing foot's
+lowest corner slides (core.evaluate.corner_slip), where foot_skating follows the ankle and so
+also counts a foot rolling from heel to toe over the floor."""
 
 
 def moving_pairs(frames, restart_frames):
@@ -67,22 +71,25 @@ def root_speeds(qpos, fps):
 def running_pairs(speed, ok, fps):
     """(F - 1,) bool: frame pair k is running, its root speed (F - 1,) m/s averaged over
     RUN_WINDOW_S around it (moving pairs `ok` only) above RUN_SPEED_M_S."""
-    width = max(1, int(round(RUN_WINDOW_S * fps)))
+    # no wider than the pairs: np.convolve's "same" is as long as the longer of its two inputs
+    width = min(max(1, int(round(RUN_WINDOW_S * fps))), len(speed))
     kernel = np.ones(width)
     total = np.convolve(np.where(ok, speed, 0.0), kernel, mode="same")
     count = np.convolve(ok.astype(float), kernel, mode="same")
     return total / np.maximum(count, 1.0) > RUN_SPEED_M_S
 
 
-def gait_figures(run):
-    """{FIGURES} of a synthesis result (or a clip's `clip_run`).
+def gait_figures(run, humanoid=None):
+    """{FIGURES} of a synthesis result (or a clip's `clip_run`); with `humanoid` (the one it
+    was played on) and box feet, SLIP as well.
 
     speed: mean horizontal root speed; net_turn: signed mean turning (+ is to the left, about
     world z); yaw_rate: median |turning| per frame pair (jitter shows here, not in the net);
     foot_skating: mean horizontal speed of a foot that stands in both frames; stance_left /
     right_pct: % of frames each foot stands (the feet found by name, else the first is "left");
     running_pct: % of the time spent running (running_pairs); walk_speed: the mean speed of the
-    rest (0 when it runs throughout), the figure to hold against the walks'.
+    rest (0 when it runs throughout), the figure to hold against the walks'; foot_slip: mean
+    horizontal speed of the lowest box corner of a foot that stands in both frames.
     """
     qpos, fps = run["qpos"], float(run["fps"])
     ok = moving_pairs(qpos.shape[0], run.get("restart_frames", ()))
@@ -103,11 +110,24 @@ def gait_figures(run):
     sides = foot_sides(names)
     left = sides.index("left") if "left" in sides else 0
     right = sides.index("right") if "right" in sides else min(1, len(pct) - 1)
-    return {"speed_m_s": float(speed.mean()), "net_turn_rad_s": float(turn.mean()),
-            "yaw_rate_rad_s": float(np.median(np.abs(turn))), "foot_skating_m_s": skate,
-            "stance_left_pct": float(pct[left]), "stance_right_pct": float(pct[right]),
-            "running_pct": float(100.0 * running.mean()),
-            "walk_speed_m_s": float(speed[~running].mean()) if (~running).any() else 0.0}
+    figures = {"speed_m_s": float(speed.mean()), "net_turn_rad_s": float(turn.mean()),
+               "yaw_rate_rad_s": float(np.median(np.abs(turn))), "foot_skating_m_s": skate,
+               "stance_left_pct": float(pct[left]), "stance_right_pct": float(pct[right]),
+               "running_pct": float(100.0 * running.mean()),
+               "walk_speed_m_s": float(speed[~running].mean()) if (~running).any() else 0.0}
+    slip = None if humanoid is None else standing_slip(run, humanoid, down, ok)
+    return figures if slip is None else {**figures, SLIP: slip}
+
+
+def standing_slip(run, humanoid, down, ok):
+    """Mean corner slip (m/s) of the feet over the moving frame pairs `ok` (F - 1,) in which a
+    foot stands (`down` (F, feet)) at both frames; None when a foot is not a box."""
+    from ..evaluate import box_foot_geoms, foot_slip
+
+    geoms = box_foot_geoms(humanoid.model, [int(humanoid.body_ids[k]) for k in run["foot_index"]])
+    if geoms is None:
+        return None
+    return foot_slip(humanoid.model, run["qpos"], geoms, down, float(run["fps"]), pairs=ok)
 
 
 def clip_run(humanoid, qpos, fps):
@@ -136,4 +156,5 @@ def pooled(figures, weights):
     """Weighted mean of per-run figure dicts (e.g. clips by frame count); the yaw rate too
     (a mean of per-clip medians)."""
     w = np.asarray(weights, float) / np.sum(weights)
-    return {k: float(sum(wi * f[k] for wi, f in zip(w, figures))) for k in FIGURES}
+    keys = FIGURES + ((SLIP,) if all(SLIP in f for f in figures) else ())
+    return {k: float(sum(wi * f[k] for wi, f in zip(w, figures))) for k in keys}

@@ -58,11 +58,12 @@ class GaitEvaluationConfig(EvaluationConfig):
         return [self.seed] if self.seeds is None else list(self.seeds)
 
 
-def run_figures(run, mass_kg=None):
+def run_figures(run, mass_kg=None, humanoid=None):
     """A synthesis result (synthesize()) -> its figures: falls (and what kind), residual force
     (mean magnitude, N; with `mass_kg`, the humanoid's, also as a fraction of its weight), the
-    gait (core.synthesis.gait: speed m/s, turning rad/s, skating m/s, stance %), speed against
-    the wall clock, distance travelled (m, |dx| + |dy|)."""
+    gait (core.synthesis.gait: speed m/s, turning rad/s, skating m/s, stance %; with the
+    `humanoid` it was played on, the feet's slip m/s), speed against the wall clock, distance
+    travelled (m, |dx| + |dy|)."""
     from ..evaluate import GRAVITY, residual_magnitudes
     from .gait import gait_figures
 
@@ -72,7 +73,7 @@ def run_figures(run, mass_kg=None):
     return {"seconds": round(seconds, 3), "frames": int(run["qpos"].shape[0]), "falls": int(run["falls"]),
             "flights": int(run["flights"]), "blowups": int(run["blowups"]),
             "residual_force_mean_n": round(residual, 1), **weight,
-            **{k: round(v, 3) for k, v in gait_figures(run).items()},
+            **{k: round(v, 3) for k, v in gait_figures(run, humanoid).items()},
             "wall_s": round(run["wall_s"], 2), "realtime_factor": round(run["realtime_factor"], 1),
             "distance_m": round(float(abs(run["qpos"][-1, :2] - run["qpos"][0, :2]).sum()), 2)}
 
@@ -114,6 +115,7 @@ def gait_evaluator(job, problem, config):
 
     def evaluate(policy):
         synth = Synthesizer(job, problem, policy, steering)
-        return pooled_figures([run_figures(synthesize(synth, config.seconds, seed=s), mass) for s in seeds], seeds)
+        return pooled_figures([run_figures(synthesize(synth, config.seconds, seed=s), mass, problem.humanoid)
+                               for s in seeds], seeds)
 
     return evaluate
