@@ -11,7 +11,7 @@ import torch
 
 from conftest import MOCAP, ROOT
 from core.mocap.clipset import load_clipset
-from kinematic_fixtures import TINY_NETS, clip_paths, core
+from kinematic_fixtures import TINY_DUAL_PPO, TINY_NETS, clip_paths, core
 
 MODEL = ROOT / "models" / "cmu_locomotion"
 SHARED_CLIPS = MOCAP / "cmu_locomotion"
@@ -204,7 +204,8 @@ def test_snapshot_of_a_training_job_moves_resumes_and_plays(tmp_path):
     assert proc.returncode == 0, proc.stderr
     dual_cfg = tmp_path / "control.json"
     dual_cfg.write_text(json.dumps({"kinematic": "../kinematic", "env": {"num_envs": 4, "num_threads": 1},
-                                    "sampler": {"backend": "local", "workers": 1}, "evaluation": {"seconds": 2}}))
+                                    "sampler": {"backend": "local", "workers": 1}, "evaluation": {"seconds": 2},
+                                    "ppo": TINY_DUAL_PPO}))
     proc = core("train-dual", dual_cfg, "--job-dir", live / "control", "--iterations", 2, "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert json.loads((live / "control" / "config.json").read_text())["kinematic"] == "../kinematic"
