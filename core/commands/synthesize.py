@@ -51,6 +51,7 @@ def run(args):
                                    max_tempo=args.max_tempo)
     run_ = synthesize(synthesizer, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
-    figures = {**run_figures(run_, synthesizer.problem.humanoid.mass_kg, synthesizer.problem.humanoid), "seconds": args.seconds, "out": args.out}
+    humanoid = synthesizer.problem.humanoid
+    figures = {**run_figures(run_, humanoid.mass_kg, humanoid), "seconds": args.seconds, "out": args.out}
     print(json.dumps(figures) if args.json else "\n".join(f"{k:16s} {v}" for k, v in figures.items()))
     return 0
