@@ -18,8 +18,9 @@ $(STAMP): requirements.txt requirements-ray.txt
 venv: $(STAMP)
 
 # The whole pipeline headless on the ballet clip of examples/ (CMU 05_06): import, train 3
-# minutes (on, up to 7.5, while no evaluation has played the clip whole), bake the best policy with arrows, save demo_out/demo.blend, the filmstrip and the
-# learning curve, and print the quality figures (rfc_blender/batch.py demo).
+# minutes (on, up to 7.5, while no evaluation has played the clip whole), bake the best policy
+# with arrows, save demo_out/demo.blend, the filmstrip and the learning curve, and print the
+# quality figures (rfc_blender/batch.py demo).
 demo: $(STAMP)
 	$(PY) rfc_blender/batch.py demo --minutes 3 --out demo_out
 
