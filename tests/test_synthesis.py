@@ -94,6 +94,62 @@ def test_a_restart_gets_up_where_the_humanoid_is(dual_job):
     assert np.linalg.norm(env.seg["qpos"][0, 1, :2] - xy) < 0.2
 
 
+def test_an_adaptive_start_replays_the_simulated_past_of_a_failed_segment(dual_job):
+    from core.synthesis.dual_env import FAILED_PASTS
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
+
+    job = load_dual_job(dual_job)
+    problem = build_dual(job)
+    env = make_dual_env(job, problem, num_envs=2, segments=3, num_threads=1, init_noise=0.0, residual_mode="implicit",
+                        adaptive_start=1.0)
+    env.reset(seed=5)
+    first_past = env.history.copy()
+    lift = np.zeros((2, env.act_dim))
+    lift[0, env.nh + 2] = 3.0  # env 0 flies off (a failure) within its first segment
+    for _ in range(40):
+        _, _, done, info = env.step(lift)
+        if done[0]:
+            break
+    assert done[0] and info["fell"][0] and env.failed_count == 1
+    np.testing.assert_allclose(env.failed_pasts[0], first_past[0], atol=1e-5)
+    # the next episode started from that past (same place, same pose), not from the data
+    np.testing.assert_allclose(env.datas[0].qpos[:2], first_past[0, -1, :2], atol=1e-5)
+    np.testing.assert_allclose(env.datas[0].qpos[3:], first_past[0, -1, 3:], atol=1e-5)
+
+    # Env 1 runs on into its second segment; a failure within adaptive_start_lead_s of that
+    # segment's start is charged to the segment before (whose start may not be falling yet).
+    second = make_dual_env(job, problem, num_envs=1, segments=3, num_threads=1, init_noise=0.0, adaptive_start=1.0,
+                           fall_margin_m=1.0)
+    second.reset(seed=6)
+    start = second.history[0].copy()
+    hold = np.zeros((1, second.act_dim))
+    hold[:, second.nh + 2] = 1.0
+    for _ in range(second.future):
+        _, _, done, _ = second.step(hold)
+        assert not done[0]
+    assert second.seg_count[0] == 1 and second.k[0] == 0
+    np.testing.assert_allclose(second.seg_past[0, 0], second.history[0])
+    second._count_failures(np.array([True]))
+    np.testing.assert_allclose(second.failed_pasts[0], start, atol=1e-5)
+    second.k[0] = round(second.config.adaptive_start_lead_s * second.config.policy_fps)
+    second._count_failures(np.array([True]))
+    np.testing.assert_allclose(second.failed_pasts[1], second.history[0], atol=1e-5)
+
+    # the pasts go with the env's state into a checkpoint, and come back
+    restored = make_dual_env(job, problem, num_envs=1, segments=3, num_threads=1, adaptive_start=1.0)
+    restored.load_state_dict(second.state_dict())
+    assert restored.failed_count == 2 and len(second.state_dict()["failed_pasts"]) == 2 <= FAILED_PASTS
+    np.testing.assert_array_equal(restored.failed_pasts[:2], second.failed_pasts[:2])
+    # without adaptive starts nothing is kept
+    plain = make_dual_env(job, problem, num_envs=2, segments=3, num_threads=1, init_noise=0.0, residual_mode="implicit")
+    plain.reset(seed=5)
+    for _ in range(40):
+        _, _, done, _ = plain.step(lift)
+        if done[0]:
+            break
+    assert done[0] and plain.failed_count == 0
+
+
 def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
     outs = []
     for seed in (1, 2):

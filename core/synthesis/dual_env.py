@@ -20,6 +20,9 @@ from ..envs.imitation import ImitationEnv, tracking_arrays, tracking_obs
 from ..kinematic.poses import moved_to, root_start
 from .segments import reference_from_qpos
 
+FAILED_PASTS = 128
+"""Pasts an adaptive start draws from: those of the last this many failed segments."""
+
 
 class DualEnv(ImitationEnv):
     """VecEnv of control policies tracking forecasts (same protocol as ImitationEnv)."""
@@ -56,9 +59,22 @@ class DualEnv(ImitationEnv):
         self._pending = []
         self.steering = None
         """core.synthesis.steering.SpeedSteering, or None: one draw per segment (training)."""
+        self.seg_past = np.zeros((2, n, self.past, self.model.nq))
+        """The (simulated) pasts the current [0] and previous [1] segment of each env were
+        forecast from (p frames of unlifted qpos)."""
+        self.failed_pasts = np.zeros((FAILED_PASTS, self.past, self.model.nq), dtype=np.float32)
+        self.failed_count = 0
+        """Failed segments seen (config.adaptive_start); the last FAILED_PASTS pasts are kept."""
 
     # ---- episodes and segments -----------------------------------------------------------
     def _new_episode(self, i, in_place=False):
+        """Env i from the past of a random frame of a random training clip, or (training with
+        config.adaptive_start) from the simulated past of a segment that recently failed."""
+        share, kept = self.config.adaptive_start, min(self.failed_count, FAILED_PASTS)
+        if not in_place and share > 0 and kept and self.rng.random() < share:
+            self.start_from_past(i, self.failed_pasts[self.rng.integers(kept)].astype(np.float64))
+            self._pending.append(i)
+            return
         c = self.train[self.rng.integers(len(self.train))]
         q = self.clips.qpos[c]
         s = int(self.rng.integers(self.past, q.shape[0]))
@@ -85,6 +101,20 @@ class DualEnv(ImitationEnv):
         self.history[i] = past_qpos
         self.history[i, :, 2] += extra  # keep the past consistent with the (possibly lifted) state
         self.seg_count[i] = 0
+        self.seg_past[:, i] = self.history[i]
+
+    def _count_failures(self, failed):
+        """Keep the pasts that failed segments started from (config.adaptive_start): the
+        current segment's, or the one before when the fall came within adaptive_start_lead_s
+        of its start (its start may already be falling). A failure late in a long episode is
+        charged to the segment it happened in, not to where the episode started."""
+        if not failed.any() or self.config.adaptive_start <= 0:
+            return
+        lead = round(self.config.adaptive_start_lead_s * self.config.policy_fps)
+        for i in np.flatnonzero(failed):
+            which = 1 if self.k[i] < lead and self.seg_count[i] > 0 else 0
+            self.failed_pasts[self.failed_count % FAILED_PASTS] = self.seg_past[which, i]
+            self.failed_count += 1
 
     def _forecast(self, envs):
         """New segments for `envs` from their (simulated) pasts, batched through the model."""
@@ -100,6 +130,8 @@ class DualEnv(ImitationEnv):
         chosen = np.arange(len(envs))
         feats, self.z[envs] = feats[pick, chosen], z[pick, chosen]  # (B, f, D), (B, z_dim)
         for b, i in enumerate(envs):
+            self.seg_past[1, i] = self.seg_past[0, i]
+            self.seg_past[0, i] = self.history[i]
             xy, h = root_start(self.history[i, -1])
             q = to_qpos(self.steering.played(feats[b], layout) if self.steering else feats[b], fps, xy, h)
             self.seg_len[i] = q.shape[0]
@@ -167,6 +199,17 @@ class DualEnv(ImitationEnv):
         """The forecast frame the policy steps to (imitation.tracking_obs) and the segment's z:
         (N, H + 4 + z_dim)."""
         return np.concatenate([tracking_obs(s["qpos"], self._ref_next_qpos(), head), self.z], axis=1)
+
+    def state_dict(self):
+        kept = min(self.failed_count, FAILED_PASTS)
+        return {**super().state_dict(), "failed_pasts": self.failed_pasts[:kept], "failed_count": self.failed_count}
+
+    def load_state_dict(self, state):
+        super().load_state_dict(state)
+        pasts = np.asarray((state or {}).get("failed_pasts", np.zeros((0,))), dtype=np.float32)
+        if pasts.ndim == 3 and pasts.shape[1:] == self.failed_pasts.shape[1:] and len(pasts) <= FAILED_PASTS:
+            self.failed_pasts[:len(pasts)] = pasts
+            self.failed_count = int(state.get("failed_count", len(pasts)))
 
     def reset(self, seed=None):
         if seed is not None:
