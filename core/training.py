@@ -52,12 +52,17 @@ root-relative MPJPE and residual force: 35_17 73 / 39 mm, 24.7 % against 49 / 18
 against 58 / 36, 14.1 % (README, Quality). The cap alone (the paper's torque limits) left
 05_06 at frame 118 at 10 minutes: its leap needs the stronger legs once the force cannot
 carry it. Saved jobs keep what they trained with (no cap)."""
-IMITATION_PPO_DEFAULTS = {"log_std": -1.6}
-"""Exploration noise of imitation jobs with the fast PPO preset: std 0.2 (0.1 rad of PD target)
-instead of the paper's 0.1. With the tracking bound, against both old settings (300 k samples,
-seed 0): 05_06 tracks 72 frames against 51; 02_01 plays whole at 180 k samples against 300 k;
-35_17 tracks 36 frames against 20. It costs residual force: 28 % of body weight against 13 %
-on 05_06, 47 % against 23 % on 35_17."""
+IMITATION_PPO_DEFAULTS = {"log_std": -1.6, "policy_lr": 3e-4, "target_kl": 0.02}
+"""Imitation jobs with the fast PPO preset.
+Exploration noise std 0.2 (0.1 rad of PD target) instead of the paper's 0.1. With the tracking
+bound, against both old settings (300 k samples, seed 0): 05_06 tracks 72 frames against 51;
+02_01 plays whole at 180 k samples against 300 k; 35_17 tracks 36 frames against 20. It costs
+residual force: 28 % of body weight against 13 % on 05_06, 47 % against 23 % on 35_17.
+A learning rate that follows the update's KL (target_kl 0.02; up to 3e-4, the preset's fixed
+rate is 1e-4; it settles near 1.3e-4). Sessions 18-19, 10 minutes, one core per job, side by
+side, 9 pairs (every bench clip on seed 0, 05_06 also on seed 1, 35_17 twice): 9 successes
+against 8 (05_06 seed 0 fell at frame 121 on 1e-4), mean world MPJPE 66 against 72 mm, residual
+force 16.8 against 18.4 % of body weight, lower on 7 of 9 (README, Quality: session 19)."""
 IMITATION_RESIDUAL_MAX = 0.45
 """New imitation jobs move their residual weight with their evaluations, from the preset's up
 to this (reward.w_residual_max, core.jobs.curriculum): up while the clip plays whole on more

@@ -21,6 +21,7 @@ def test_a_new_job_simulates_at_300_hz_with_10_steps_per_action_on_a_stiffer_flo
     job = resolve({"clip": walk})
     assert job.humanoid.timestep_s == pytest.approx(1 / 300)
     assert job.env.max_tracking_error_m == 0.3 and job.ppo.log_std == -1.6
+    assert job.ppo.target_kl == 0.02 and job.ppo.policy_lr == 3e-4  # the rate follows the update's KL
     env = make_env(job, *build_problem(job)[1:], num_envs=1)
     assert env.model.opt.timestep == pytest.approx(1 / 300) and env.substeps == 10
     assert _floor_timeconst(env.model) == pytest.approx(0.007)
@@ -37,6 +38,17 @@ def test_a_job_saved_before_the_floor_decided_keeps_its_mixed_contact_and_signed
     assert not job.env.canonical_tilt
     env = make_env(job, *build_problem(job)[1:], num_envs=1)
     assert _floor_timeconst(env.model) == pytest.approx(0.01) and env.model.geom_priority[env.model.geom("floor").id] == 0
+
+
+def test_a_job_saved_with_a_fixed_learning_rate_keeps_it_and_a_users_rate_wins(walk, tmp_path):
+    saved = resolve({"clip": walk}).to_dict()
+    saved["ppo"].update(policy_lr=1e-4, target_kl=None)  # as jobs before session 19 were saved
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    job = read_config_file(str(tmp_path / "config.json"))
+    assert job.ppo.policy_lr == 1e-4 and job.ppo.target_kl is None
+    mine = resolve({"clip": walk, "ppo": {"policy_lr": 5e-5, "target_kl": None}})
+    assert mine.ppo.policy_lr == 5e-5 and mine.ppo.target_kl is None
+    assert resolve({"clip": walk, "ppo_preset": "paper"}).ppo.target_kl is None
 
 
 def test_a_saved_job_keeps_the_papers_450_hz(walk, tmp_path):

@@ -17,8 +17,9 @@ def test_rfc_implicit_return_rises_on_ballet(tmp_path):
     job = resolve({"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf")),
                    "env": {"num_envs": 32, "num_threads": 2}, "seed": 1})
     clip, hum, ref = build_problem(job)
-    # 14 iterations (57 k samples): the return's mean over the last 4 is 1.29x the first 4's and
-    # episodes 16.3 frames against 12.6 (24 iterations: 1.50x, 20.2 frames; seed 1, session 18)
+    # 14 iterations (57 k samples): the return's mean over the last 4 is 1.42x the first 4's and
+    # episodes 18.5 frames against 12.9 (seed 1, session 19, the KL-following rate; session 18's
+    # fixed 1e-4: 1.29x, 16.3 frames)
     result = run_training(lambda: make_env(job, hum, ref), job.ppo, Budget(iterations=14), tmp_path / "job",
                           job_config=job.identity())
     assert result.state == "done"

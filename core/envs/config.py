@@ -229,10 +229,13 @@ class EnvConfig:
     adaptive_start: float = 0.0
     """Share of episodes that start shortly before a frame where recent episodes failed
     (drawn in proportion to the failures per frame, fading over ~500 failures), the rest at
-    a uniform random frame; 0: all uniform (the paper's)."""
+    a uniform random frame; 0: all uniform (the paper's). In a dual job: the share that start
+    from the simulated past a recently failed segment was forecast from (the last 128,
+    core.synthesis.dual_env), the rest from a random training clip's frame."""
     adaptive_start_lead_s: float = 0.5
     """An adaptive start is this many seconds before the failure frame it was drawn for (so
-    the policy practises the way into the hard part, not only the part itself)."""
+    the policy practises the way into the hard part, not only the part itself). In a dual job:
+    a failure this soon after its segment began is charged to the segment before."""
     max_episode_frames: int = 0
     """Truncate episodes after this many policy steps (0: at the end of the clip)."""
     max_qacc: float = 1e6
