@@ -61,7 +61,8 @@ class DualEnv(ImitationEnv):
         """core.synthesis.steering.SpeedSteering, or None: one draw per segment (training)."""
         self.seg_past = np.zeros((2, n, self.past, self.model.nq))
         """The (simulated) pasts the current [0] and previous [1] segment of each env were
-        forecast from (p frames of unlifted qpos)."""
+        forecast from (p frames of unlifted qpos; set by _forecast; [1] is the episode's only
+        while seg_count > 0)."""
         self.failed_pasts = np.zeros((FAILED_PASTS, self.past, self.model.nq), dtype=np.float32)
         self.failed_count = 0
         """Failed segments seen (config.adaptive_start); the last FAILED_PASTS pasts are kept."""
@@ -72,15 +73,14 @@ class DualEnv(ImitationEnv):
         config.adaptive_start) from the simulated past of a segment that recently failed."""
         share, kept = self.config.adaptive_start, min(self.failed_count, FAILED_PASTS)
         if not in_place and share > 0 and kept and self.rng.random() < share:
-            self.start_from_past(i, self.failed_pasts[self.rng.integers(kept)].astype(np.float64))
-            self._pending.append(i)
-            return
-        c = self.train[self.rng.integers(len(self.train))]
-        q = self.clips.qpos[c]
-        s = int(self.rng.integers(self.past, q.shape[0]))
-        past = q[s - self.past:s]
-        if in_place:
-            past = moved_to(past, *root_start(self.datas[i].qpos))
+            past = self.failed_pasts[self.rng.integers(kept)].astype(np.float64)
+        else:
+            c = self.train[self.rng.integers(len(self.train))]
+            q = self.clips.qpos[c]
+            s = int(self.rng.integers(self.past, q.shape[0]))
+            past = q[s - self.past:s]
+            if in_place:
+                past = moved_to(past, *root_start(self.datas[i].qpos))
         self.start_from_past(i, past)
         self._pending.append(i)  # forecast in one batch with the other new episodes (see _observe)
 
@@ -101,7 +101,6 @@ class DualEnv(ImitationEnv):
         self.history[i] = past_qpos
         self.history[i, :, 2] += extra  # keep the past consistent with the (possibly lifted) state
         self.seg_count[i] = 0
-        self.seg_past[:, i] = self.history[i]
 
     def _count_failures(self, failed):
         """Keep the pasts that failed segments started from (config.adaptive_start): the
