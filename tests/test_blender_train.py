@@ -8,7 +8,9 @@ from blender.runner import run_script
 
 def test_train_cancel_resume_done(tmp_path):
     out = run_script("check_train.py", tmp_path, user_dir=tmp_path, timeout=240)
-    assert out["train_returned_s"] < 5, "Train RFC must not wait for the worker"
+    # The job trains 30 iterations; the operator returns before the worker has done them. The
+    # time bound only catches a blocking call: under the parallel suite it took up to 5.3 s.
+    assert out["iterations_at_return"] < 30 and out["train_returned_s"] < 15, "Train RFC must not wait for the worker"
     assert {"job.json", "motion.npz", "blender.json", "worker.pid"} <= set(out["files"])
     # New jobs use every core (up to 8) unless told otherwise; the preference is the worker's --threads.
     assert out["default_threads"] == max(1, min(len(os.sched_getaffinity(0)), 8))

@@ -61,6 +61,8 @@ def main(workdir):
     assert bpy.ops.rfc.train(iterations=30, overrides=json.dumps(TINY)) == {"FINISHED"}
     out["train_returned_s"] = time.monotonic() - t0
     info = training.JOBS[bpy.context.scene.rfc.active_job]
+    progress = os.path.join(info.job_dir, "progress.jsonl")
+    out["iterations_at_return"] = sum(1 for _ in open(progress)) if os.path.exists(progress) else 0
     out["files"] = sorted(os.listdir(info.job_dir))
     with open(os.path.join(info.job_dir, jobs.LOG)) as f:
         out["worker_command"] = f.readline().split()
