@@ -150,6 +150,47 @@ def test_an_adaptive_start_replays_the_simulated_past_of_a_failed_segment(dual_j
     assert done[0] and plain.failed_count == 0
 
 
+def test_a_fast_simulated_past_is_forecast_from_the_reference_it_tracked(dual_job):
+    """env.reference_past_above_m_s: past that speed, a segment after the episode's first is
+    forecast from the reference just tracked (moved to the humanoid), not the simulated past."""
+    from core.kinematic.poses import root_start
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
+
+    job = load_dual_job(dual_job)
+    problem = build_dual(job)
+
+    def second_segment(above, first_len):
+        env = make_dual_env(job, problem, num_envs=1, segments=3, num_threads=1, init_noise=0.0, fall_margin_m=1.0,
+                            reference_past_above_m_s=above)
+        env.reset(seed=6)
+        env.seg_len[0] = first_len  # a short first segment: the past also holds frames from before it
+        tracked = env.seg["qpos"][0, :first_len + 1].copy()
+        tracked[:, 2] -= env.lift
+        hold = np.zeros((1, env.act_dim))
+        hold[:, env.nh + 2] = 1.0
+        for _ in range(first_len):
+            _, _, done, _ = env.step(hold)
+            assert not done[0]
+        assert env.seg_count[0] == 1 and env.k[0] == 0
+        return env, tracked
+
+    p = problem.forecaster.past
+    for first_len in (problem.forecaster.future, 10):
+        env, tracked = second_segment(0.0, first_len)
+        used, sim = env.seg_past[0, 0], env.history[0]
+        keep = max(0, p - tracked.shape[0])  # simulated frames before the first segment's start
+        np.testing.assert_allclose(used[keep:, 7:], tracked[-(p - keep):, 7:])  # the reference's joint angles
+        np.testing.assert_allclose(used[:keep, 7:], sim[:keep, 7:])
+        np.testing.assert_allclose(used[keep:, 2], tracked[-(p - keep):, 2])  # its heights (unlifted)
+        np.testing.assert_allclose(root_start(used[-1])[0], root_start(sim[-1])[0], atol=1e-9)  # placed at the humanoid
+        np.testing.assert_allclose(root_start(used[-1])[1], root_start(sim[-1])[1], atol=1e-9)
+        assert not np.allclose(used[:, 7:], sim[:, 7:])
+    # slower than the setting, or without it: the simulated past, as the paper's Alg. 1
+    for above in (100.0, None):
+        env, _ = second_segment(above, problem.forecaster.future)
+        np.testing.assert_array_equal(env.seg_past[0, 0], env.history[0])
+
+
 def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
     outs = []
     for seed in (1, 2):

@@ -236,6 +236,18 @@ class EnvConfig:
     """An adaptive start is this many seconds before the failure frame it was drawn for (so
     the policy practises the way into the hard part, not only the part itself). In a dual job:
     a failure this soon after its segment began is charged to the segment before."""
+    reference_past_above_m_s: float | None = None
+    """Dual jobs: forecast a segment from the reference just tracked (its last p frames,
+    placed at the humanoid) instead of the simulated past, when the simulated past's mean root
+    speed is above this (m/s; None: always the simulated past, the paper's Alg. 1). The CVAE
+    learned from mocap pasts; a simulated run (crouched, on a quarter to a half of body weight
+    in residual force) is not one, and the forecasts from it were lost within 0.2-0.4 s of
+    their start. On the runs candidate's weights (models/candidates/cmu_locomotion_runs), 13
+    run starts x 15 s: 16 falls, 3 runs without one, running 37 % of the time; with 1.6 m/s,
+    7 falls, 7 without, running 75 %; the walks the same to the frame (2.2 m/s: 12 falls, 4
+    without). Every segment forecast from its reference (0 m/s) slowed the walks to 0.70-1.12
+    m/s from 1.05-1.14: a walking humanoid's pose at a segment's end is not its reference's,
+    and the forecast continues the reference's."""
     max_episode_frames: int = 0
     """Truncate episodes after this many policy steps (0: at the end of the clip)."""
     max_qacc: float = 1e6

@@ -3,7 +3,8 @@
 Each episode starts at a random frame of a training clip with its real past (p frames);
 the kinematic policy forecasts f frames from that past, the control policy tracks them, and
 every f steps the next forecast starts from the *simulated* past, n segments per episode
-(Alg. 1). The action is a residual on the forecast joint angles (u = q_hat + du, the
+(Alg. 1); or, when that past runs faster than env.reference_past_above_m_s, from the
+reference the humanoid has just tracked (a simulated run is a past the CVAE never saw). The action is a residual on the forecast joint angles (u = q_hat + du, the
 imitation env's 'reference' action base) plus the residual forces. The observation is the
 imitation env's (humanoid state, phase in the segment) plus the reference state: the next
 forecast frame's hinge angles relative to the current ones, its root height, and its root
@@ -18,6 +19,7 @@ import numpy as np
 
 from ..envs.imitation import ImitationEnv, tracking_arrays, tracking_obs
 from ..kinematic.poses import moved_to, root_start
+from .gait import root_speeds
 from .segments import reference_from_qpos
 
 FAILED_PASTS = 128
@@ -60,9 +62,9 @@ class DualEnv(ImitationEnv):
         self.steering = None
         """core.synthesis.steering.SpeedSteering, or None: one draw per segment (training)."""
         self.seg_past = np.zeros((2, n, self.past, self.model.nq))
-        """The (simulated) pasts the current [0] and previous [1] segment of each env were
-        forecast from (p frames of unlifted qpos; set by _forecast; [1] is the episode's only
-        while seg_count > 0)."""
+        """The pasts the current [0] and previous [1] segment of each env were forecast from
+        (p frames of unlifted qpos, simulated or the reference's: _forecast_past; set by
+        _forecast; [1] is the episode's only while seg_count > 0)."""
         self.failed_pasts = np.zeros((FAILED_PASTS, self.past, self.model.nq), dtype=np.float32)
         self.failed_count = 0
         """Failed segments seen (config.adaptive_start); the last FAILED_PASTS pasts are kept."""
@@ -115,12 +117,30 @@ class DualEnv(ImitationEnv):
             self.failed_pasts[self.failed_count % FAILED_PASTS] = self.seg_past[which, i]
             self.failed_count += 1
 
+    def _forecast_past(self, i):
+        """The past (p, nq) env i's next segment is forecast from: its simulated past, or (a
+        segment after the episode's first, config.reference_past_above_m_s) the reference it
+        has just tracked, when the simulated past runs faster than that setting. The reference
+        past is the segment's frames (frame 0: the humanoid's state at the segment's start),
+        preceded by the simulated frames before that start when the segment was shorter than
+        p, and turned and moved so that its last frame's root stands where the humanoid's does."""
+        above = self.config.reference_past_above_m_s
+        sim = self.history[i]
+        if above is None or self.seg_count[i] == 0 or root_speeds(sim, self.clips.fps).mean() <= above:
+            return sim
+        tracked = self.seg["qpos"][i, :self.seg_len[i] + 1].copy()
+        tracked[:, 2] -= self.lift
+        before = max(0, self.past - tracked.shape[0])  # simulated frames before the segment's start
+        ref = np.concatenate([sim[:before], tracked[tracked.shape[0] - (self.past - before):]], axis=0)
+        return moved_to(ref, *root_start(sim[-1]))
+
     def _forecast(self, envs):
-        """New segments for `envs` from their (simulated) pasts, batched through the model."""
+        """New segments for `envs` from their pasts (_forecast_past), batched through the model."""
         from ..kinematic.poses import PoseLayout, features, root_start, to_qpos
 
         fps = self.clips.fps
-        past = np.stack([features(self.history[i], fps) for i in envs]).astype(np.float32)
+        pasts = [self._forecast_past(i) for i in envs]
+        past = np.stack([features(p, fps) for p in pasts]).astype(np.float32)
         self.forecast_seed += 1
         draws = self.steering.candidates if self.steering else 1
         feats, z = self.forecaster(past, draws, seed=self.forecast_seed, return_z=True)  # (K, B, f, D), (K, B, z_dim)
@@ -130,7 +150,7 @@ class DualEnv(ImitationEnv):
         feats, self.z[envs] = feats[pick, chosen], z[pick, chosen]  # (B, f, D), (B, z_dim)
         for b, i in enumerate(envs):
             self.seg_past[1, i] = self.seg_past[0, i]
-            self.seg_past[0, i] = self.history[i]
+            self.seg_past[0, i] = pasts[b]
             xy, h = root_start(self.history[i, -1])
             q = to_qpos(self.steering.played(feats[b], layout) if self.steering else feats[b], fps, xy, h)
             self.seg_len[i] = q.shape[0]
