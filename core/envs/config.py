@@ -244,10 +244,11 @@ class EnvConfig:
     in residual force) is not one, and the forecasts from it were lost within 0.2-0.4 s of
     their start. On the runs candidate's weights (models/candidates/cmu_locomotion_runs), 13
     run starts x 15 s: 16 falls, 3 runs without one, running 37 % of the time; with 1.6 m/s,
-    7 falls, 7 without, running 75 %; the walks the same to the frame (2.2 m/s: 12 falls, 4
-    without). Every segment forecast from its reference (0 m/s) slowed the walks to 0.70-1.12
-    m/s from 1.05-1.14: a walking humanoid's pose at a segment's end is not its reference's,
-    and the forecast continues the reference's."""
+    7 falls, 7 without, running 75 % (with 2.2 m/s: 12 falls, 4 without); the walks the same
+    to the frame. Trained with it (the candidate's phase 2f), a run start ran 158 s of a 600 s
+    synthesis, against 24 s. Every segment forecast from its reference (0 m/s) slowed the
+    walks to 0.70-1.12 m/s from 1.05-1.14: a walking humanoid's pose at a segment's end is not
+    its reference's, and the forecast continues the reference's."""
     max_episode_frames: int = 0
     """Truncate episodes after this many policy steps (0: at the end of the clip)."""
     max_qacc: float = 1e6

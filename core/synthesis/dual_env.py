@@ -4,8 +4,9 @@ Each episode starts at a random frame of a training clip with its real past (p f
 the kinematic policy forecasts f frames from that past, the control policy tracks them, and
 every f steps the next forecast starts from the *simulated* past, n segments per episode
 (Alg. 1); or, when that past runs faster than env.reference_past_above_m_s, from the
-reference the humanoid has just tracked (a simulated run is a past the CVAE never saw). The action is a residual on the forecast joint angles (u = q_hat + du, the
-imitation env's 'reference' action base) plus the residual forces. The observation is the
+reference the humanoid has just tracked (a simulated run is a past the CVAE never saw).
+The action is a residual on the forecast joint angles (u = q_hat + du, the imitation env's
+'reference' action base) plus the residual forces. The observation is the
 imitation env's (humanoid state, phase in the segment) plus the reference state: the next
 forecast frame's hinge angles relative to the current ones, its root height, and its root
 position relative to the humanoid's, in the heading frame; and the latent code z the
