@@ -132,12 +132,11 @@ class DualEnv(ImitationEnv):
         tracked = self.seg["qpos"][i, :self.seg_len[i] + 1].copy()
         tracked[:, 2] -= self.lift
         before = max(0, self.past - tracked.shape[0])  # simulated frames before the segment's start
-        ref = np.concatenate([sim[:before], tracked[tracked.shape[0] - (self.past - before):]], axis=0)
-        return moved_to(ref, *root_start(sim[-1]))
+        return moved_to(np.concatenate([sim[:before], tracked])[-self.past:], *root_start(sim[-1]))
 
     def _forecast(self, envs):
         """New segments for `envs` from their pasts (_forecast_past), batched through the model."""
-        from ..kinematic.poses import PoseLayout, features, root_start, to_qpos
+        from ..kinematic.poses import PoseLayout, features, to_qpos
 
         fps = self.clips.fps
         pasts = [self._forecast_past(i) for i in envs]

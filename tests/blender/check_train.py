@@ -62,7 +62,11 @@ def main(workdir):
     out["train_returned_s"] = time.monotonic() - t0
     info = training.JOBS[bpy.context.scene.rfc.active_job]
     progress = os.path.join(info.job_dir, "progress.jsonl")
-    out["iterations_at_return"] = sum(1 for _ in open(progress)) if os.path.exists(progress) else 0
+    if os.path.exists(progress):
+        with open(progress) as f:
+            out["iterations_at_return"] = sum(1 for _ in f)
+    else:
+        out["iterations_at_return"] = 0
     out["files"] = sorted(os.listdir(info.job_dir))
     with open(os.path.join(info.job_dir, jobs.LOG)) as f:
         out["worker_command"] = f.readline().split()
