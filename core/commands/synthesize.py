@@ -1,9 +1,9 @@
 """`python -m core synthesize DIR --seconds S --seed N --out result.npz [--mean-action] [--json]
-[--candidates K] [--speed M_S] [--max-tempo T]`."""
+[--candidates K] [--speed M_S] [--max-tempo T] [--run-guard M]`."""
 import json
 import os
 
-from ..synthesis.steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, MAX_TEMPO_LIMIT
+from ..synthesis.steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, MAX_TEMPO_LIMIT
 
 
 def add_parser(subparsers):
@@ -25,6 +25,9 @@ def add_parser(subparsers):
                         f"{DEFAULT_MAX_TEMPO:g}; 1: as drawn; with --candidates 1, the paper's synthesis)")
     p.add_argument("--speed", type=float, default=None, metavar="M_S",
                    help="speed to steer toward, m/s (default: the training clips' median)")
+    p.add_argument("--run-guard", type=float, default=None, metavar="M",
+                   help="a running character whose root sinks to within M metres of the fall line slows to "
+                        f"a walk instead of falling (default {DEFAULT_RUN_GUARD_M:g}; 0: off)")
 
 
 def run(args):
@@ -42,13 +45,15 @@ def run(args):
         raise CommandError(f"--speed must be a speed >= 0 m/s, got {args.speed}")
     if args.max_tempo is not None and not 1 <= args.max_tempo <= MAX_TEMPO_LIMIT:
         raise CommandError(f"--max-tempo must be from 1 to {MAX_TEMPO_LIMIT:g}, got {args.max_tempo}")
+    if args.run_guard is not None and not 0 <= args.run_guard <= 1:
+        raise CommandError(f"--run-guard must be a margin from 0 (off) to 1 m, got {args.run_guard}")
     import torch
 
     # One character's networks run on batches of one: more threads only wait on each other
     # (on a loaded 2-core machine a 5 s synthesis took 23 s with 2 torch threads, 0.4 s with 1).
     torch.set_num_threads(1)
     synthesizer = load_synthesizer(args.job_dir, candidates=args.candidates, speed_m_s=args.speed,
-                                   max_tempo=args.max_tempo)
+                                   max_tempo=args.max_tempo, run_guard_m=args.run_guard)
     run_ = synthesize(synthesizer, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
     humanoid = synthesizer.problem.humanoid

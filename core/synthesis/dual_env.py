@@ -13,7 +13,8 @@ position relative to the humanoid's, in the heading frame; and the latent code z
 segment's forecast was decoded from (Alg. 1: the state holds x_t, x-hat_t and z), so the
 policy knows which of the CVAE's futures it is tracking. Training draws one future per
 segment; synthesis may draw several, track the one nearest a speed, and play it faster when
-it is slower than that, in a segment of fewer frames (`steering`, core.synthesis.steering).
+it is slower than that, in a segment of fewer frames (`steering`, core.synthesis.steering),
+and cut a segment short to forecast a walk for a runner about to fall (core.synthesis.run_guard).
 """
 import mujoco
 import numpy as np
@@ -21,6 +22,7 @@ import numpy as np
 from ..envs.imitation import ImitationEnv, tracking_arrays, tracking_obs
 from ..kinematic.poses import moved_to, root_start
 from .gait import root_speeds
+from .run_guard import WalkMatcher, is_running
 from .segments import reference_from_qpos
 
 FAILED_PASTS = 128
@@ -62,6 +64,13 @@ class DualEnv(ImitationEnv):
         self._pending = []
         self.steering = None
         """core.synthesis.steering.SpeedSteering, or None: one draw per segment (training)."""
+        self.walk_to = {}
+        """Env -> the walk past (p, nq) its next segment is forecast from (the run guard's)."""
+        self.guarded = np.zeros(n, dtype=bool)
+        """Each env's current segment is a run guard's walk (and is not cut again)."""
+        self.guards = 0
+        """Segments the run guard has cut (core.synthesis.run_guard)."""
+        self._walks = None
         self.seg_past = np.zeros((2, n, self.past, self.model.nq))
         """The pasts the current [0] and previous [1] segment of each env were forecast from
         (p frames of unlifted qpos, simulated or the reference's: _forecast_past; set by
@@ -125,6 +134,8 @@ class DualEnv(ImitationEnv):
         past is the segment's frames (frame 0: the humanoid's state at the segment's start),
         preceded by the simulated frames before that start when the segment was shorter than
         p, and turned and moved so that its last frame's root stands where the humanoid's does."""
+        if i in self.walk_to:
+            return self.walk_to.pop(i)
         above = self.config.reference_past_above_m_s
         sim = self.history[i]
         if above is None or self.seg_count[i] == 0 or root_speeds(sim, self.clips.fps).mean() <= above:
@@ -139,6 +150,7 @@ class DualEnv(ImitationEnv):
         from ..kinematic.poses import PoseLayout, features, to_qpos
 
         fps = self.clips.fps
+        self.guarded[envs] = [i in self.walk_to for i in envs]
         pasts = [self._forecast_past(i) for i in envs]
         past = np.stack([features(p, fps) for p in pasts]).astype(np.float32)
         self.forecast_seed += 1
@@ -201,6 +213,29 @@ class DualEnv(ImitationEnv):
         if due.size:
             self.seg_count[due] += 1
             self._forecast(list(due))
+        self._guard_runs(done)
+
+    def _guard_runs(self, done):
+        """The run guard (core.synthesis.run_guard; steering.run_guard_m): a running env whose
+        root has sunk to within the margin of the fall line, in a segment that is not already
+        a guard's walk, starts a new segment now, forecast from the best-matching walk."""
+        margin = self.steering.run_guard_m if self.steering is not None else 0.0
+        if margin <= 0:
+            return
+        low = self.history[:, -1, 2] + self.lift < self.fall_z + margin
+        envs = [i for i in np.flatnonzero(low & ~done & ~self.guarded & (self.k > 0))
+                if is_running(self.history[i], self.clips.fps)]
+        if not envs:
+            return
+        if self._walks is None:
+            self._walks = WalkMatcher.of(self.clips, self.train, self.past) or False
+        if self._walks is False:  # no walk to slow to: the runner runs on
+            return
+        for i in envs:
+            self.walk_to[i] = self._walks.past_for(self.history[i])
+        self.seg_count[envs] += 1
+        self.guards += len(envs)
+        self._forecast(envs)
 
     def _phase(self):
         return (self.k / self.seg_len)[:, None]

@@ -59,7 +59,8 @@ class GaitEvaluationConfig(EvaluationConfig):
 
 
 def run_figures(run, mass_kg=None, humanoid=None):
-    """A synthesis result (synthesize()) -> its figures: falls (and what kind), residual force
+    """A synthesis result (synthesize()) -> its figures: falls (and what kind), runs the run
+    guard slowed to a walk (core.synthesis.run_guard), residual force
     (mean magnitude, N; with `mass_kg`, the humanoid's, also as a fraction of its weight), the
     gait (core.synthesis.gait: speed m/s, turning rad/s, skating m/s, stance %; with the
     `humanoid` it was played on, the feet's slip m/s), speed against the wall clock, distance
@@ -71,14 +72,14 @@ def run_figures(run, mass_kg=None, humanoid=None):
     residual = float(residual_magnitudes(run).mean())
     weight = {} if mass_kg is None else {"residual_force_body_weight_ratio": round(residual / (mass_kg * GRAVITY), 4)}
     return {"seconds": round(seconds, 3), "frames": int(run["qpos"].shape[0]), "falls": int(run["falls"]),
-            "flights": int(run["flights"]), "blowups": int(run["blowups"]),
+            "flights": int(run["flights"]), "blowups": int(run["blowups"]), "run_guards": int(run.get("run_guards", 0)),
             "residual_force_mean_n": round(residual, 1), **weight,
             **{k: round(v, 3) for k, v in gait_figures(run, humanoid).items()},
             "wall_s": round(run["wall_s"], 2), "realtime_factor": round(run["realtime_factor"], 1),
             "distance_m": round(float(abs(run["qpos"][-1, :2] - run["qpos"][0, :2]).sum()), 2)}
 
 
-SUMMED_FIGURES = ("seconds", "frames", "falls", "flights", "blowups", "wall_s", "distance_m")
+SUMMED_FIGURES = ("seconds", "frames", "falls", "flights", "blowups", "run_guards", "wall_s", "distance_m")
 """Figures of several plays that add up; the others are averaged over the plays."""
 
 

@@ -33,6 +33,8 @@ DEFAULT_MAX_TEMPO = 1.3
 """The most a chosen future is sped up by (module docstring: faster gains nothing)."""
 MAX_TEMPO_LIMIT = 3.0
 """The setting's bound: at 3 a forecast of 2 s plays in 0.67 s, a motion the CVAE did not make."""
+DEFAULT_RUN_GUARD_M = 0.10
+"""The run guard's margin above the fall line, m (core.synthesis.run_guard; 0: off)."""
 
 
 def forecast_speeds(feats, layout):
@@ -76,11 +78,14 @@ def data_speed(problem):
 @dataclasses.dataclass(frozen=True)
 class SpeedSteering:
     """Choose, of `candidates` forecasts per segment, the one nearest `speed_m_s`, and play it
-    up to `max_tempo` times as fast while it is slower than that (1: as drawn)."""
+    up to `max_tempo` times as fast while it is slower than that (1: as drawn); a running
+    character that sinks to within `run_guard_m` of the fall line slows to a walk
+    (core.synthesis.run_guard; 0: it runs on, and may fall)."""
 
     speed_m_s: float
     candidates: int = DEFAULT_CANDIDATES
     max_tempo: float = DEFAULT_MAX_TEMPO
+    run_guard_m: float = DEFAULT_RUN_GUARD_M
 
     def __post_init__(self):
         if not (np.isfinite(self.speed_m_s) and self.speed_m_s >= 0):
@@ -89,6 +94,8 @@ class SpeedSteering:
             raise ValueError(f"steering candidates must be a whole number >= 1, got {self.candidates!r}")
         if not (np.isfinite(self.max_tempo) and 1.0 <= self.max_tempo <= MAX_TEMPO_LIMIT):
             raise ValueError(f"steering max_tempo must be a number from 1 to {MAX_TEMPO_LIMIT:g}, got {self.max_tempo!r}")
+        if not (np.isfinite(self.run_guard_m) and 0 <= self.run_guard_m <= 1):
+            raise ValueError(f"steering run_guard_m must be a margin from 0 (off) to 1 m, got {self.run_guard_m!r}")
 
     def pick(self, feats, layout):
         """feats (K, B, f, D) -> (B,) index of the forecast to play for each character."""

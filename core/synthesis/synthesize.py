@@ -10,7 +10,8 @@ the data, moved to where it fell and turned to its heading, so the result always
 length asked for. `falls` counts every restart; of
 them, `flights` left the data's root heights upwards (residual forces lifting the body off,
 core.synthesis.dual_env) and `blowups` were simulations MuJoCo found unstable;
-`restart_frames` says where each restart happened.
+`restart_frames` says where each restart happened. `run_guards` counts the runs that were
+about to fall and slowed to a walk instead (core.synthesis.run_guard).
 
 Actions are drawn from the control policy's Gaussian (its fixed std, seeded by `seed`), as
 in training, not its mean (a Bandai policy: 0 falls in 120 s sampled against 3 with the mean
@@ -40,32 +41,35 @@ class Synthesizer:
     the CVAE's single draw per segment."""
 
 
-def load_synthesizer(job_dir, candidates=None, speed_m_s=None, max_tempo=None):
+def load_synthesizer(job_dir, candidates=None, speed_m_s=None, max_tempo=None, run_guard_m=None):
     """The Synthesizer of a train-dual job folder (config.json, its kinematic job, and the
     best policy it evaluated while training, best.pt, else its last, policy.pt), steered
     toward `speed_m_s` (None: the training clips' median speed) by choosing among
     `candidates` forecasts per segment (None: steering.DEFAULT_CANDIDATES) and playing the
-    chosen one up to `max_tempo` times as fast (None: steering.DEFAULT_MAX_TEMPO);
-    candidates 1 and max_tempo 1: no steering, the paper's single draw."""
+    chosen one up to `max_tempo` times as fast (None: steering.DEFAULT_MAX_TEMPO), a runner
+    about to fall slowing to a walk `run_guard_m` above the fall line (None:
+    steering.DEFAULT_RUN_GUARD_M; 0: off); candidates 1 and max_tempo 1: no steering, the
+    paper's single draw (and no run guard)."""
     from ..jobs import load_policy, policy_file
     from .job import build_dual, load_dual_job
 
     job = load_dual_job(job_dir)
     problem = build_dual(job)
     return Synthesizer(job, problem, load_policy(policy_file(job_dir)[0]),
-                       steering_for(problem, candidates, speed_m_s, max_tempo))
+                       steering_for(problem, candidates, speed_m_s, max_tempo, run_guard_m))
 
 
-def steering_for(problem, candidates=None, speed_m_s=None, max_tempo=None):
+def steering_for(problem, candidates=None, speed_m_s=None, max_tempo=None, run_guard_m=None):
     """The SpeedSteering of load_synthesizer's arguments (None for one draw played as drawn)."""
-    from .steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, SpeedSteering, data_speed
+    from .steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, SpeedSteering, data_speed
 
     candidates = DEFAULT_CANDIDATES if candidates is None else candidates
     max_tempo = DEFAULT_MAX_TEMPO if max_tempo is None else max_tempo
     if candidates == 1 and max_tempo == 1:
         return None
     speed = data_speed(problem) if speed_m_s is None else float(speed_m_s)
-    return SpeedSteering(speed, candidates, float(max_tempo))
+    guard = DEFAULT_RUN_GUARD_M if run_guard_m is None else float(run_guard_m)
+    return SpeedSteering(speed, candidates, float(max_tempo), guard)
 
 
 ACTION_SEED_OFFSET = 104_729
@@ -110,7 +114,7 @@ def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
     wall = time.perf_counter() - t0
     out = rec.arrays()
     kinds = [how for _, how in ends]
-    out.update(falls=len(ends), flights=kinds.count("flight"), blowups=kinds.count("blowup"),
+    out.update(falls=len(ends), flights=kinds.count("flight"), blowups=kinds.count("blowup"), run_guards=env.guards,
                restart_frames=np.array([f for f, _ in ends], dtype=np.int64), wall_s=wall, realtime_factor=seconds / wall if wall > 0 else float("inf"),
                body_names=[p.name for p in env.humanoid.plan], fps=env.config.policy_fps,
                residual_mode=env.config.residual_mode, root_ref=np.array(ref_pos))
@@ -122,7 +126,7 @@ def save_result(run, path):
     from ..jobs.files import atomic_write
 
     arrays = {k: v for k, v in run.items()
-              if k not in ("penetration", "falls", "flights", "blowups", "wall_s", "realtime_factor")}
+              if k not in ("penetration", "falls", "flights", "blowups", "run_guards", "wall_s", "realtime_factor")}
     arrays["body_names"] = np.array(run["body_names"])
     arrays["fps"] = np.array(run["fps"])
     arrays["residual_mode"] = np.array(run["residual_mode"])
