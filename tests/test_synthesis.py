@@ -191,6 +191,67 @@ def test_a_fast_simulated_past_is_forecast_from_the_reference_it_tracked(dual_jo
         np.testing.assert_array_equal(env.seg_past[0, 0], env.history[0])
 
 
+def test_a_runner_about_to_fall_slows_to_the_walk_that_matches_its_pose(dual_job):
+    """The run guard (core.synthesis.run_guard): a character faster than GUARD_SPEED_M_S whose
+    root is within steering.run_guard_m of the fall line starts a new segment at once, forecast
+    from the training walk whose last pose matches its own, placed where it stands; once per
+    segment, only when steering (synthesis) asks for it, and never for a walker."""
+    from core.kinematic.poses import root_start
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
+    from core.synthesis.run_guard import GUARD_SPEED_M_S, GUARD_WINDOW_FRAMES, WalkMatcher
+    from core.synthesis.steering import SpeedSteering
+
+    job = load_dual_job(dual_job)
+    problem = build_dual(job)
+    clips, fps, p = problem.clips, problem.clips.fps, problem.forecaster.past
+
+    # the matcher: a stretch of a walk is its own best match, and comes back placed as it was
+    matcher = WalkMatcher.of(clips, problem.train, p)
+    walk = clips.qpos[problem.train[0]]
+    np.testing.assert_allclose(matcher.past_for(walk[20:20 + p]), walk[20:20 + p], atol=1e-9)
+    # a clip faster than GUARD_SPEED_M_S is a run, and not a walk to slow to
+    runs = dataclasses.replace(clips, qpos=[q.copy() for q in clips.qpos])
+    for q in runs.qpos:
+        q[:, 0] = np.arange(q.shape[0]) * 3.0 / fps
+    assert WalkMatcher.of(runs, problem.train, p) is None
+
+    def guarded_step(steering, speed_m_s, margin_above_fall_line):
+        """One step of a humanoid whose past ran at speed_m_s along x, the fall line set
+        margin_above_fall_line below its root: (env, the history a guard would match from)."""
+        env = make_dual_env(job, problem, num_envs=1, segments=0, num_threads=1, init_noise=0.0)
+        env.steering = steering
+        env.reset(seed=6)
+        hold = np.zeros((1, env.act_dim))
+        hold[:, env.nh + 2] = 1.0
+        env.step(hold)  # into the segment (k = 1): a guard does not cut a segment at its first frame
+        env.fall_z = env.datas[0].qpos[2] - margin_above_fall_line
+        x_now = env.datas[0].qpos[0]
+        env.history[0, 1:, 0] = x_now - (p - np.arange(1, p)) * speed_m_s / fps  # the next step shifts it in
+        env.history[0, 1:, 1] = env.datas[0].qpos[1]
+        env.step(hold)
+        return env
+
+    steer = SpeedSteering(1.0, candidates=2, max_tempo=1.0, run_guard_m=0.2)
+    env = guarded_step(steer, 3.0, 0.1)
+    assert env.guards == 1 and env.guarded[0] and env.seg_count[0] == 1 and env.k[0] == 0
+    used, sim = env.seg_past[0, 0], env.history[0]
+    np.testing.assert_allclose(used, matcher.past_for(sim), atol=1e-12)  # the walk matched to the humanoid's pose
+    np.testing.assert_allclose(root_start(used[-1])[0], root_start(sim[-1])[0], atol=1e-9)  # where it stands
+    np.testing.assert_allclose(root_start(used[-1])[1], root_start(sim[-1])[1], atol=1e-9)
+    assert np.linalg.norm(np.diff(used[:, :2], axis=0), axis=1).mean() * fps < GUARD_SPEED_M_S  # a walk
+    # the walk it starts is not cut again, though the humanoid is still fast and low
+    env.history[0, -GUARD_WINDOW_FRAMES:, 0] = env.history[0, -1, 0] - np.arange(GUARD_WINDOW_FRAMES)[::-1] * 3.0 / fps
+    env.step(np.zeros((1, env.act_dim)))
+    assert env.guards == 1 and env.seg_count[0] == 1
+    # no guard: a walker, a root well above the fall line, the guard off, or training (no steering)
+    for steering, speed, margin in ((steer, 1.0, 0.1), (steer, 3.0, 0.3),
+                                    (dataclasses.replace(steer, run_guard_m=0.0), 3.0, 0.1), (None, 3.0, 0.1)):
+        env = guarded_step(steering, speed, margin)
+        assert env.guards == 0 and env.seg_count[0] == 0 and env.k[0] == 2, (steering, speed, margin)
+    with pytest.raises(ValueError, match="run_guard_m"):
+        SpeedSteering(1.0, run_guard_m=float("nan"))
+
+
 def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
     outs = []
     for seed in (1, 2):
@@ -200,6 +261,7 @@ def test_synthesize_any_length_and_seed_varies(dual_job, tmp_path):
         fig = json.loads(proc.stdout.strip().splitlines()[-1])
         assert fig["frames"] == 121 and fig["realtime_factor"] > 1
         assert fig["falls"] >= fig["flights"] + fig["blowups"] and fig["residual_force_mean_n"] >= 0
+        assert isinstance(fig["run_guards"], int) and fig["run_guards"] >= 0
         assert fig["speed_m_s"] >= 0 and fig["foot_skating_m_s"] >= 0 and abs(fig["net_turn_rad_s"]) < 30
         assert fig["foot_slip_m_s"] >= 0, "the humanoid's feet are boxes: their corners' slip is a figure"
         with np.load(out) as z:
@@ -355,7 +417,8 @@ def test_a_slow_forecast_is_played_faster_in_a_shorter_segment_then_the_next_one
 
 def test_synthesize_cli_steers_or_plays_one_draw_and_refuses_bad_values(dual_job, tmp_path):
     runs = {}
-    for name, flags in {"steered": [], "one_draw": ["--candidates", "1"], "slow": ["--speed", "0"]}.items():
+    for name, flags in {"steered": [], "one_draw": ["--candidates", "1"], "slow": ["--speed", "0"],
+                        "unguarded": ["--run-guard", "0"]}.items():
         out = tmp_path / f"{name}.npz"
         proc = core("synthesize", dual_job, "--seconds", 2, "--seed", 3, "--out", out, *flags)
         assert proc.returncode == 0, proc.stderr
@@ -364,7 +427,9 @@ def test_synthesize_cli_steers_or_plays_one_draw_and_refuses_bad_values(dual_job
     assert not np.allclose(runs["steered"], runs["one_draw"]) and not np.allclose(runs["steered"], runs["slow"])
     for flags, message in ((["--candidates", "0"], "--candidates must be at least 1"),
                            (["--speed", "-2"], "--speed must be a speed >= 0"),
-                           (["--max-tempo", "0.5"], "--max-tempo must be from 1 to 3")):
+                           (["--max-tempo", "0.5"], "--max-tempo must be from 1 to 3"),
+                           (["--run-guard", "-0.1"], "--run-guard must be a margin from 0 (off) to 1 m"),
+                           (["--run-guard", "nan"], "--run-guard must be a margin")):
         out = tmp_path / "bad.npz"
         proc = core("synthesize", dual_job, "--seconds", 1, "--out", out, *flags)
         assert proc.returncode != 0 and message in proc.stderr and not out.exists(), proc.stderr
