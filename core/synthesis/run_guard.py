@@ -10,6 +10,18 @@ fall line ends its segment there, and the next one is forecast from the stretch 
 walk whose last pose best matches the character's (WalkMatcher: motion matching on the joint
 angles and their velocities), placed where it stands and turned to its heading. One guard per
 segment: the walk it starts is not cut again.
+
+Measured on the runs candidate (models/candidates/cmu_locomotion_runs, phase 2f's best.pt, 13
+run starts among seeds 0-39 x 15 s): 7 falls, 7 runs without one, running 87 % of the time
+without the guard; with it, 0.10 m above the fall line, 1 fall, 12 without, running 32 % (13
+guards), the residual force 140 N on average against 172; margins of 0.05 / 0.08 m: 3 / 2
+falls, running 60 / 51 %. The walks are untouched (seeds 0, 2, 3, 4 x 600 s: no guard; seed 1,
+a run start, 0 falls against 1 when its run fell at 158 s: it now runs 9 s, then walks).
+Tried and dropped: guarding on the root's height below its reference instead of the fall
+line (a run's bob puts a faller's 0.12-0.15 m within a non-faller's 0.15-0.21: at 0.10 m, 0
+falls but running 13 %; at 0.12, 3 falls and 32 %), forecasting the next run from the best-
+matching run stretch (4 falls), slowing the run down (the CVAE runs again), a walk at a
+boundary after a segment run slower than 0.7-0.8x its reference (no gain).
 """
 import numpy as np
 
@@ -19,9 +31,10 @@ from .gait import root_speeds
 GUARD_SPEED_M_S = 1.6
 """A character whose root moved faster than this over the last GUARD_WINDOW_FRAMES is
 running, and a training clip slower than this on average is a walk (the bundled set's
-walks average 0.9-1.6 m/s, its runs 2.3-3.3). A stumbling run slows below 2.2 m/s (what
-the gait figures call running) before it falls: with 2.2 the guard caught 3 of the 7 falls
-that 1.6 caught (models/candidates/cmu_locomotion_runs/README.md)."""
+walks average 0.51-1.58 m/s, but for 38_03, a walk that breaks into a run, at 1.90; its
+runs 2.95-3.35). A stumbling run slows below 2.2 m/s (what
+the gait figures call running) before it falls: with 2.2, 4 of 13 run starts still fell
+within 15 s, against 1 with 1.6 (models/candidates/cmu_locomotion_runs/README.md)."""
 GUARD_WINDOW_FRAMES = 10
 """Frames (a third of a second at 30 Hz) the running speed is averaged over."""
 MATCH_VELOCITY_WEIGHT_S2 = 1.0 / 300.0
