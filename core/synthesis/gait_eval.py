@@ -12,7 +12,7 @@ monotonically: the bundled model's control policy fell 81 times over seeds 5-9 x
 plays it (core.synthesis.synthesize.load_synthesizer, through core.jobs.policy_file).
 
 The evaluation samples actions from the policy (its fixed std) and steers the forecasts
-toward the data's speed (core.synthesis.steering), as synthesis does by default,
+toward the data's speed (core.synthesis.steering, with its run guard), as synthesis does by default,
 with a fixed seed: every evaluation of a job sees the same forecasts' random streams, so two
 policies are compared on the same draws. Falls are counts of rare events: a 120 s play tells
 a policy that falls every 10 s from one that falls every 30 s, not finer.
