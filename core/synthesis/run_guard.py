@@ -29,12 +29,12 @@ from ..kinematic.poses import moved_to, root_start
 from .gait import root_speeds
 
 GUARD_SPEED_M_S = 1.6
-"""A character whose root moved faster than this over the last GUARD_WINDOW_FRAMES is
-running, and a training clip slower than this on average is a walk (the bundled set's
-walks average 0.51-1.58 m/s, but for 38_03, a walk that breaks into a run, at 1.90; its
-runs 2.95-3.35). A stumbling run slows below 2.2 m/s (what
-the gait figures call running) before it falls: with 2.2, 4 of 13 run starts still fell
-within 15 s, against 1 with 1.6 (models/candidates/cmu_locomotion_runs/README.md)."""
+"""A character whose root moved faster than this over the last GUARD_WINDOW_FRAMES is running,
+and a training clip slower than this on average is a walk (the bundled set's walks average
+0.51-1.58 m/s, but for 38_03, a walk that breaks into a run, at 1.90; its runs 2.95-3.35). A
+stumbling run slows below 2.2 m/s (what the gait figures call running) before it falls: with
+2.2, 4 of 13 run starts still fell within 15 s, against 1 with 1.6
+(models/candidates/cmu_locomotion_runs/README.md)."""
 GUARD_WINDOW_FRAMES = 10
 """Frames (a third of a second at 30 Hz) the running speed is averaged over."""
 MATCH_VELOCITY_WEIGHT_S2 = 1.0 / 300.0
@@ -69,8 +69,8 @@ class WalkMatcher:
 
     @classmethod
     def of(cls, clips, indices, past):
-        """The matcher of the walks (mean root speed below GUARD_SPEED_M_S, longer than `past`
-        frames) among `clips` (ClipData) named by `indices`; None when there is none."""
+        """The matcher of the walks (mean root speed below GUARD_SPEED_M_S, at least `past`
+        frames long) among `clips` (ClipData) named by `indices`; None when there is none."""
         walks = [clips.qpos[i] for i in indices
                  if clips.qpos[i].shape[0] >= past and root_speeds(clips.qpos[i], clips.fps).mean() < GUARD_SPEED_M_S]
         return cls(walks, clips.fps, past) if walks else None
@@ -81,6 +81,7 @@ class WalkMatcher:
         frame's, moved so that its last root stands where the character's does, facing its way."""
         angles = history[-1, 7:]
         velocities = (history[-1, 7:] - history[-2, 7:]) * self.fps
-        cost = ((self.angles - angles) ** 2).sum(axis=1) + MATCH_VELOCITY_WEIGHT_S2 * ((self.velocities - velocities) ** 2).sum(axis=1)
+        cost = (((self.angles - angles) ** 2).sum(axis=1)
+                + MATCH_VELOCITY_WEIGHT_S2 * ((self.velocities - velocities) ** 2).sum(axis=1))
         c, end = self.ends[int(np.argmin(cost))]
         return moved_to(self.clips[c][end - self.past:end], *root_start(history[-1]))
