@@ -3,7 +3,8 @@
 import json
 import os
 
-from ..synthesis.steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, MAX_TEMPO_LIMIT
+from ..synthesis.steering import (DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, MAX_TEMPO_LIMIT,
+                                  RUN_GUARD_LIMIT_M)
 
 
 def add_parser(subparsers):
@@ -45,8 +46,8 @@ def run(args):
         raise CommandError(f"--speed must be a speed >= 0 m/s, got {args.speed}")
     if args.max_tempo is not None and not 1 <= args.max_tempo <= MAX_TEMPO_LIMIT:
         raise CommandError(f"--max-tempo must be from 1 to {MAX_TEMPO_LIMIT:g}, got {args.max_tempo}")
-    if args.run_guard is not None and not 0 <= args.run_guard <= 1:
-        raise CommandError(f"--run-guard must be a margin from 0 (off) to 1 m, got {args.run_guard}")
+    if args.run_guard is not None and not 0 <= args.run_guard <= RUN_GUARD_LIMIT_M:
+        raise CommandError(f"--run-guard must be a margin from 0 (off) to {RUN_GUARD_LIMIT_M:g} m, got {args.run_guard}")
     import torch
 
     # One character's networks run on batches of one: more threads only wait on each other

@@ -16,6 +16,8 @@ segment; synthesis may draw several, track the one nearest a speed, and play it 
 it is slower than that, in a segment of fewer frames (`steering`, core.synthesis.steering),
 and cut a segment short to forecast a walk for a runner about to fall (core.synthesis.run_guard).
 """
+import functools
+
 import mujoco
 import numpy as np
 
@@ -70,7 +72,6 @@ class DualEnv(ImitationEnv):
         """Each env's current segment is a run guard's walk (and is not cut again)."""
         self.guards = 0
         """Segments the run guard has cut (core.synthesis.run_guard)."""
-        self._walks = None
         self.seg_past = np.zeros((2, n, self.past, self.model.nq))
         """The pasts the current [0] and previous [1] segment of each env were forecast from
         (p frames of unlifted qpos, simulated or the reference's: _forecast_past; set by
@@ -225,17 +226,19 @@ class DualEnv(ImitationEnv):
         low = self.history[:, -1, 2] + self.lift < self.fall_z + margin
         envs = [i for i in np.flatnonzero(low & ~done & ~self.guarded & (self.k > 0))
                 if is_running(self.history[i], self.clips.fps)]
-        if not envs:
-            return
-        if self._walks is None:
-            self._walks = WalkMatcher.of(self.clips, self.train, self.past) or False
-        if self._walks is False:  # no walk to slow to: the runner runs on
+        if not envs or self._walk_matcher is None:  # no walk to slow to: the runner runs on
             return
         for i in envs:
-            self.walk_to[i] = self._walks.past_for(self.history[i])
+            self.walk_to[i] = self._walk_matcher.past_for(self.history[i])
         self.seg_count[envs] += 1
         self.guards += len(envs)
         self._forecast(envs)
+
+    @functools.cached_property
+    def _walk_matcher(self):
+        """The training walks the run guard slows a runner to (None: the clips hold none); built
+        the first time a guard is due, so training, which never guards, never builds it."""
+        return WalkMatcher.of(self.clips, self.train, self.past)
 
     def _phase(self):
         return (self.k / self.seg_len)[:, None]

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..kinematic.poses import moved_to, root_start
 from .gait import root_speeds
+from .steering import clip_speeds
 
 GUARD_SPEED_M_S = 1.6
 """A character whose root moved faster than this over the last GUARD_WINDOW_FRAMES is running,
@@ -71,8 +72,8 @@ class WalkMatcher:
     def of(cls, clips, indices, past):
         """The matcher of the walks (mean root speed below GUARD_SPEED_M_S, at least `past`
         frames long) among `clips` (ClipData) named by `indices`; None when there is none."""
-        walks = [clips.qpos[i] for i in indices
-                 if clips.qpos[i].shape[0] >= past and root_speeds(clips.qpos[i], clips.fps).mean() < GUARD_SPEED_M_S]
+        walks = [clips.qpos[i] for i, speed in zip(indices, clip_speeds(clips, indices))
+                 if clips.qpos[i].shape[0] >= past and speed < GUARD_SPEED_M_S]
         return cls(walks, clips.fps, past) if walks else None
 
     def past_for(self, history):

@@ -35,6 +35,8 @@ MAX_TEMPO_LIMIT = 3.0
 """The setting's bound: at 3 a forecast of 2 s plays in 0.67 s, a motion the CVAE did not make."""
 DEFAULT_RUN_GUARD_M = 0.10
 """The run guard's margin above the fall line, m (core.synthesis.run_guard; 0: off)."""
+RUN_GUARD_LIMIT_M = 1.0
+"""The setting's bound: a margin of 1 m puts every standing character within it."""
 
 
 def forecast_speeds(feats, layout):
@@ -94,8 +96,9 @@ class SpeedSteering:
             raise ValueError(f"steering candidates must be a whole number >= 1, got {self.candidates!r}")
         if not (np.isfinite(self.max_tempo) and 1.0 <= self.max_tempo <= MAX_TEMPO_LIMIT):
             raise ValueError(f"steering max_tempo must be a number from 1 to {MAX_TEMPO_LIMIT:g}, got {self.max_tempo!r}")
-        if not (np.isfinite(self.run_guard_m) and 0 <= self.run_guard_m <= 1):
-            raise ValueError(f"steering run_guard_m must be a margin from 0 (off) to 1 m, got {self.run_guard_m!r}")
+        if not (np.isfinite(self.run_guard_m) and 0 <= self.run_guard_m <= RUN_GUARD_LIMIT_M):
+            raise ValueError(f"steering run_guard_m must be a margin from 0 (off) to {RUN_GUARD_LIMIT_M:g} m, "
+                             f"got {self.run_guard_m!r}")
 
     def pick(self, feats, layout):
         """feats (K, B, f, D) -> (B,) index of the forecast to play for each character."""
