@@ -1,6 +1,6 @@
 """How far one PPO update moves a dual (synthesizer) job's policy, on its own checkpoint.
 
-    python bench/bench_ppo_update.py models/candidates/cmu_locomotion_runs/control --iterations 3
+    python bench/bench_ppo_update.py models/cmu_locomotion/control --iterations 3
 
 Loads the job's checkpoint (networks, optimizers, normalizer), collects one iteration with its
 sampler as training does, and prints:

@@ -46,6 +46,7 @@ def test_the_bundled_synthesizer_is_self_contained_and_plays():
     assert sorted(packed.names) == sorted(c.split("/")[-1] for c in kin["data"]["clips"]) and len(packed.names) == 41
     assert json.loads((MODEL / "control" / "config.json").read_text())["kinematic"] == "../kinematic"
     assert not any("bandai" in c.lower() for c in kin["data"]["clips"]), "never ship a model of Bandai data"
+    assert kin["data"]["loop_short_clips"], "the shipped CVAE learned runs from the looped short clips"
     synth = load_synthesizer(MODEL / "control")
     assert len(synth.problem.test) == 6 and len(synth.problem.train) == 35, "the clip-disjoint split of Table 1"
     run = synthesize(synth, 1.0, seed=3)
@@ -56,8 +57,9 @@ def test_the_bundled_synthesizer_walks_two_minutes_without_a_fall_facing_every_w
     """Its falls came from an observation whose sign followed the way the character faced
     (EnvConfig.canonical_tilt): it fell only facing away from the data's way. Now it walks
     120 s on seed 1, sampled actions, at least a fifth of it facing more than 90 degrees away
-    (about 10 s on one core; the shipped policy turns little: seed 1 faces away 93 % of the
-    time, seed 0 only 6 %)."""
+    (about 10 s on one core; seed 1 starts from a run, which the run guard slows to a walk;
+    the shipped policy of session 22 faces away 64 % of the time on seed 1, 31 % on seed 0,
+    12 % on seed 3)."""
     from core.kinematic.poses import ROOT_QUAT, heading
     from core.synthesis.synthesize import load_synthesizer, synthesize
 
@@ -175,20 +177,28 @@ def test_train_sh_restores_live_clips_from_the_shared_mocap(tmp_path):
 
 
 def test_train_sh_restores_a_candidate_folder_beside_the_shipped_one(tmp_path):
-    """MODEL_DIR: a synthesizer still training (models/candidates/*) restores and resumes the
-    same way, from its own folder; the panel does not list it as a bundled synthesizer."""
+    """MODEL_DIR: a synthesizer still training (models/candidates/<name>, here a copy of the
+    shipped one) restores and resumes the same way, from its own folder; the panel does not
+    list a candidate as a bundled synthesizer."""
     from rfc_blender.bundled import synthesizers
 
-    candidate = ROOT / "models" / "candidates" / "cmu_locomotion_runs"
+    models = tmp_path / "models"
+    models.mkdir()
+    (models / "cmu_locomotion").symlink_to(MODEL, target_is_directory=True)
+    candidate = models / "candidates" / "mine"
+    for stage in ("kinematic", "control"):
+        shutil.copytree(MODEL / stage, candidate / stage)
     (tmp_path / "mocap").mkdir()
     (tmp_path / "mocap" / "35_01.bvh").write_text("HIERARCHY\n")
     env = {"PATH": "/usr/bin:/bin", "LIVE": str(tmp_path / "live"), "MOCAP": str(tmp_path / "mocap"),
            "MODEL_DIR": str(candidate)}
     proc = subprocess.run(["bash", MODEL / "train.sh", "restore"], env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
+    assert f"restoring {tmp_path / 'live' / 'control'} from {candidate / 'control'}" in proc.stdout
     assert (tmp_path / "live" / "control" / "checkpoint.pt").exists()
     kinematic = json.loads((tmp_path / "live" / "kinematic" / "config.json").read_text())
     assert kinematic["data"]["loop_short_clips"] is True
+    assert list(synthesizers(str(models))) == ["cmu_locomotion"]
     assert list(synthesizers()) == ["cmu_locomotion"]
 
 

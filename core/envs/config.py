@@ -242,8 +242,8 @@ class EnvConfig:
     speed is above this (m/s; None: always the simulated past, the paper's Alg. 1). The CVAE
     learned from mocap pasts; a simulated run (crouched, on a quarter to a half of body weight
     in residual force) is not one, and the forecasts from it were lost within 0.2-0.4 s of
-    their start. On the runs candidate's weights (models/candidates/cmu_locomotion_runs), 13
-    run starts x 15 s: 16 falls, 3 runs without one, running 37 % of the time; with 1.6 m/s,
+    their start. On the runs candidate's weights (phase 2f; models/cmu_locomotion's lineage),
+    13 run starts x 15 s: 16 falls, 3 runs without one, running 37 % of the time; with 1.6 m/s,
     7 falls, 7 without, running 75 % (with 2.2 m/s: 12 falls, 4 without); the walks the same
     to the frame. Trained with it (the candidate's phase 2f), a run start ran 158 s of a 600 s
     synthesis, against 24 s. Every segment forecast from its reference (0 m/s) slowed the

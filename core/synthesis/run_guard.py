@@ -11,7 +11,7 @@ walk whose last pose best matches the character's (WalkMatcher: motion matching 
 angles and their velocities), placed where it stands and turned to its heading. One guard per
 segment: the walk it starts is not cut again.
 
-Measured on the runs candidate (models/candidates/cmu_locomotion_runs, phase 2f's best.pt, 13
+Measured on the runs candidate (phase 2f's best.pt, models/cmu_locomotion's lineage; 13
 run starts among seeds 0-39 x 15 s): 7 falls, 7 runs without one, running 87 % of the time
 without the guard; with it, 0.10 m above the fall line, 1 fall, 12 without, running 32 % (13
 guards), the residual force 140 N on average against 172; margins of 0.05 / 0.08 m: 3 / 2
@@ -35,7 +35,7 @@ and a training clip slower than this on average is a walk (the bundled set's wal
 0.51-1.58 m/s, but for 38_03, a walk that breaks into a run, at 1.90; its runs 2.95-3.35). A
 stumbling run slows below 2.2 m/s (what the gait figures call running) before it falls: with
 2.2, 4 of 13 run starts still fell within 15 s, against 1 with 1.6
-(models/candidates/cmu_locomotion_runs/README.md)."""
+(`git show ae036d3:models/candidates/cmu_locomotion_runs/README.md`)."""
 GUARD_WINDOW_FRAMES = 10
 """Frames (a third of a second at 30 Hz) the running speed is averaged over."""
 MATCH_VELOCITY_WEIGHT_S2 = 1.0 / 300.0
