@@ -323,6 +323,25 @@ def test_synthesize_refuses_a_directory_without_policy(tmp_path):
     assert proc.returncode != 0 and "policy.pt" in proc.stderr and not (tmp_path / "x.npz").exists()
 
 
+def test_synthesis_skips_the_reward_and_plays_the_same_motion(dual_job, monkeypatch):
+    """Nothing learns from a synthesis's reward: its env computes none (the terms were 17 % of
+    a step), and the motion is the one a rewarded env plays, to the bit."""
+    from core.envs.imitation import ImitationEnv
+    from core.synthesis.synthesize import load_synthesizer, synthesize
+
+    synth = load_synthesizer(dual_job)
+    calls = []
+    real_reward = ImitationEnv._reward
+    monkeypatch.setattr(ImitationEnv, "_reward", lambda self, *a: calls.append(1) or real_reward(self, *a))
+    skipped = synthesize(synth, 2, seed=4)
+    assert not calls
+    monkeypatch.setattr(ImitationEnv, "rewarded", property(lambda self: True, lambda self, value: None), raising=False)
+    rewarded = synthesize(synth, 2, seed=4)
+    assert len(calls) == 60
+    np.testing.assert_array_equal(skipped["qpos"], rewarded["qpos"])
+    np.testing.assert_array_equal(skipped["residual_force"], rewarded["residual_force"])
+
+
 def test_synthesis_samples_the_policy_reproducibly_or_plays_its_mean(dual_job):
     from core.synthesis.synthesize import load_synthesizer, synthesize
 

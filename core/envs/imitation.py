@@ -111,6 +111,9 @@ class ImitationEnv:
         None: the reward config's (reward.residual_weight)."""
         self.auto_reset = True
         """Reset finished episodes inside step() (off for evaluation, which stops at the end)."""
+        self.rewarded = True
+        """Compute the reward in step() (off for synthesis, which plays a policy and learns
+        nothing: the terms were 17 % of a synthesis step's time); off, step() returns zeros."""
 
     # ---- setup -------------------------------------------------------------------------
     def _explicit_bodies(self):
@@ -264,7 +267,10 @@ class ImitationEnv:
         self.steps_taken += 1
         self._advance()
         state = self._gather()
-        reward, imitation, terms = self._reward(state, res_a, before)
+        if self.rewarded:
+            reward, imitation, terms = self._reward(state, res_a, before)
+        else:
+            reward, imitation, terms = np.zeros(self.num_envs), np.zeros(self.num_envs), {}
         off_track = self._off_track(state)
         unstable = blown | ~np.isfinite(state["qpos"]).all(axis=1) | ~np.isfinite(state["qvel"]).all(axis=1) | (state["qacc"] > self.config.max_qacc)
         flew = state["qpos"][:, 2] > self._flight_height()

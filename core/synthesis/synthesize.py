@@ -88,6 +88,7 @@ def synthesize(synthesizer, seconds, seed=0, progress=None, mean_action=False):
     env = make_dual_env(job, problem, num_envs=1, segments=0, seed=seed, num_threads=1, init_noise=0.0)
     policy.check_fits(env, "the synthesizer's control policy")
     env.auto_reset = False
+    env.rewarded = False
     env.steering = synthesizer.steering
     obs = env.reset(seed=seed)[0]
     rec = Recorder(env)
