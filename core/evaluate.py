@@ -91,8 +91,10 @@ def policy_action(policy, obs):
 
 
 def play(env, policy, start=0):
-    """Run env 0 from reference frame `start` with the mean action until a fall or the clip's end."""
+    """Run env 0 from reference frame `start` with the mean action until a fall or the clip's end
+    (no reward computed: env.rewarded)."""
     env.auto_reset = False
+    env.rewarded = False
     env.reset(seed=0)
     env.reset_at(0, start, noise=False)
     obs = env._observe(env._gather())

@@ -112,8 +112,9 @@ class ImitationEnv:
         self.auto_reset = True
         """Reset finished episodes inside step() (off for evaluation, which stops at the end)."""
         self.rewarded = True
-        """Compute the reward in step() (off for synthesis, which plays a policy and learns
-        nothing: the terms were 17 % of a synthesis step's time); off, step() returns zeros."""
+        """Compute the reward in step() (off for evaluation and synthesis, which play a policy
+        and learn nothing: the terms were 17 % of a synthesis step's time); off, step() returns
+        zeros and no terms."""
 
     # ---- setup -------------------------------------------------------------------------
     def _explicit_bodies(self):
