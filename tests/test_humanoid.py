@@ -161,3 +161,24 @@ def test_the_floor_decides_its_contacts_when_asked_and_mujoco_mixes_them_otherwi
     floor = build(ballet, floor_timeconst_s=0.01, floor_friction=0.6, floor_decides_contact=True)
     solref, friction = _foot_contact_params(floor)
     assert solref[0] == pytest.approx(0.01) and friction == pytest.approx(0.6)
+
+
+def test_the_solver_option_picks_mujocos_constraint_solver_and_refuses_an_unknown_one(ballet):
+    from core.config_util import ConfigError
+    from core.training import resolve
+
+    assert build(ballet).model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON  # MuJoCo's default, every old job's
+    pgs = build(ballet, solver="pgs")
+    assert pgs.model.opt.solver == mujoco.mjtSolver.mjSOL_PGS
+    assert build(ballet, solver="cg").model.opt.solver == mujoco.mjtSolver.mjSOL_CG
+    # the same physics to within the solvers' tolerance: 0.3 s held in the zero pose, on the floor
+    states = []
+    for model in (build(ballet).model, pgs.model):
+        data = mujoco.MjData(model)
+        for _ in range(135):
+            mujoco.mj_step(model, data)
+        assert data.ncon > 0, "the feet should be on the floor"
+        states.append(data.qpos.copy())
+    np.testing.assert_allclose(states[1], states[0], atol=1e-3)
+    with pytest.raises(ConfigError, match=r"humanoid.solver: unknown solver 'sor'; choose one of newton, pgs, cg"):
+        resolve({"clip": "x.bvh", "humanoid": {"solver": "sor"}})

@@ -1,6 +1,11 @@
 """Options of the humanoid builder."""
 from dataclasses import dataclass
 
+from ..config_util import ConfigError
+
+SOLVERS = ("newton", "pgs", "cg")
+"""MuJoCo's constraint solvers (mjtSolver), by the names of its XML `solver` option."""
+
 
 @dataclass
 class HumanoidConfig:
@@ -36,3 +41,19 @@ class HumanoidConfig:
     higher MuJoCo priority). False, as jobs before this setting were built: MuJoCo mixes them
     with the body geoms' own (solref 0.02, friction 1): the time constant is the mean of the two
     (so a floor_timeconst_s of 0.01 gave contacts of 0.015) and the friction the larger."""
+    solver: str = "newton"
+    """MuJoCo's constraint solver: 'newton' (its default), 'pgs' or 'cg'. On the dual job's
+    humanoid (nv 66, 2-3 contacts) PGS stepped 1.27x as fast as Newton, its qpos 3e-5 off
+    after 15 substeps; CG was no faster (session 21, raw mj_step on 160 states of a policy run).
+    Not a default yet: imitation jobs, 10 minutes, one core each, side by side, seed 0
+    (bench_quality; success, world / root-relative MPJPE, residual force as % of body weight,
+    samples of the best policy), PGS against Newton: 05_06 whole, 82 / 46 mm, 21.9 %, 0.92 M
+    against whole, 81 / 47 mm, 17.8 %, 0.82 M; 35_17 whole, 66 / 23 mm, 24.3 %, 1.02 M against
+    whole, 69 / 36 mm, 26.9 %, 0.45 M; 90_05 whole, 38 / 20 mm, 13.9 %, 1.28 M against whole,
+    39 / 20 mm, 13.9 %, 1.10 M. 1.1-1.2x the samples in the same minutes, world MPJPE better
+    at 5 minutes on all three (115 / 79 / 52 mm against 124 / 101 / 65) and the same at 10;
+    the residual force mixed. One seed: more seeds and clips before it becomes the default."""
+
+    def __post_init__(self):
+        if self.solver not in SOLVERS:
+            raise ConfigError(f"humanoid.solver: unknown solver {self.solver!r}; choose one of {', '.join(SOLVERS)}")
