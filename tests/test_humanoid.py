@@ -164,8 +164,8 @@ def test_the_floor_decides_its_contacts_when_asked_and_mujoco_mixes_them_otherwi
 
 
 def test_the_solver_option_picks_mujocos_constraint_solver_and_refuses_an_unknown_one(ballet):
-    from core.config_util import ConfigError
-    from core.training import resolve
+    from core.config_util import ConfigError, from_dict
+    from core.humanoid import HumanoidConfig
 
     assert build(ballet).model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON  # MuJoCo's default, every old job's
     pgs = build(ballet, solver="pgs")
@@ -181,4 +181,4 @@ def test_the_solver_option_picks_mujocos_constraint_solver_and_refuses_an_unknow
         states.append(data.qpos.copy())
     np.testing.assert_allclose(states[1], states[0], atol=1e-3)
     with pytest.raises(ConfigError, match=r"humanoid.solver: unknown solver 'sor'; choose one of newton, pgs, cg"):
-        resolve({"clip": "x.bvh", "humanoid": {"solver": "sor"}})
+        from_dict(HumanoidConfig, {"solver": "sor"}, "humanoid")  # a job config's "humanoid" section
