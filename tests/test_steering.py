@@ -67,3 +67,39 @@ def test_a_quickened_forecast_covers_the_same_path_in_less_time():
     from core.synthesis.steering import SpeedSteering
     np.testing.assert_array_equal(SpeedSteering(0.5).played(feats, layout), feats)  # fast enough: as drawn
     np.testing.assert_allclose(SpeedSteering(5.0, max_tempo=1.5).played(feats, layout), fast)
+
+
+def test_straightening_offsets_a_forecasts_yaw_rate_against_the_drift_within_its_cap():
+    from core.kinematic.poses import PoseLayout
+    from core.synthesis.steering import MAX_TURN_CORRECTION, SpeedSteering
+
+    layout = PoseLayout.for_nq(35)
+    feats = np.zeros((10, layout.dim))
+    feats[:, layout.vel.start] = 2.0  # fast enough: not quickened
+    feats[:, layout.yaw_rate] = 0.05
+    steer = SpeedSteering(1.0, straighten=2.0)
+    assert steer.turn_correction(0.06) == pytest.approx(0.12)
+    assert steer.turn_correction(-0.5) == -MAX_TURN_CORRECTION  # a tight turn is not undone at once
+    np.testing.assert_allclose(steer.played(feats, layout, 0.06)[:, layout.yaw_rate], 0.05 - 0.12)
+    np.testing.assert_array_equal(steer.played(feats, layout, 0.0), feats)
+    np.testing.assert_array_equal(SpeedSteering(1.0).played(feats, layout, 0.06), feats)  # the default: off
+    assert feats[0, layout.yaw_rate] == 0.05  # the draw itself is left as it was
+    for bad in (-1.0, float("nan"), 11.0):
+        with pytest.raises(ValueError, match="straighten must be a gain from 0"):
+            SpeedSteering(1.0, straighten=bad)
+
+
+def test_the_drift_average_follows_a_steady_turn_across_the_wrap_and_forgets_a_restart():
+    from core.synthesis.steering import DriftAverage
+
+    drift = DriftAverage(2, time_s=20.0)
+    heading = np.array([3.0, 0.0])  # character 0 starts near +pi: its turn wraps to -pi
+    for k in range(60):  # 60 segments of 2 s: character 0 turns 0.1 rad/s left, 1 0.05 right
+        drift.segment_start(0, np.angle(np.exp(1j * heading[0])), 2.0 * k)
+        drift.segment_start(1, heading[1], 2.0 * k)
+        heading += [0.2, -0.1]
+    np.testing.assert_allclose(drift.value, [0.1, -0.05], rtol=0.01)  # 1 - exp(-59 * 2 / 20): 99.7 %
+    before = drift.value.copy()
+    drift.segment_start(0, 1.0, 120.0, restarted=True)  # a fall: the get-up's jump in heading is no turn
+    drift.segment_start(0, 1.0, 122.0)  # then 2 s straight
+    np.testing.assert_allclose(drift.value[0], before[0] * np.exp(-2.0 / 20.0))

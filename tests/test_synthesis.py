@@ -393,6 +393,7 @@ def test_a_steered_segment_is_the_nearest_of_its_draws_and_carries_its_z(dual_jo
     assert steering_for(problem, 4, 2.0) == SpeedSteering(2.0, 4)
     assert steering_for(problem, candidates=1, max_tempo=1) is None  # the paper's single draw
     assert steering_for(problem, candidates=1) == SpeedSteering(data, 1)  # one draw, sped up when slow
+    assert steering_for(problem, straighten=2.0) == SpeedSteering(data, straighten=2.0)
     layout = PoseLayout.for_nq(problem.humanoid.model.nq)
     for target in (0.0, 5.0):  # slower and faster than anything: the slowest, then the fastest draw
         env = make_dual_env(job, problem, num_envs=3, segments=0, seed=4, num_threads=1, init_noise=0.0)
@@ -434,10 +435,45 @@ def test_a_slow_forecast_is_played_faster_in_a_shorter_segment_then_the_next_one
     np.testing.assert_allclose(played[1.5], played[1.0] * 1.5, rtol=0.08)
 
 
+def test_a_straightened_segment_turns_less_by_the_gain_times_the_humanoids_drift(dual_job):
+    """steering.straighten: the next segment is the drawn forecast with its yaw rate lowered by
+    gain x the humanoid's mean turning (DriftAverage over its segments), the poses unchanged;
+    a humanoid that did not turn gets the draw as it is."""
+    from core.kinematic.poses import PoseLayout, features, heading, to_qpos, yaw_quat
+    from core.rotations import quat_mul
+    from core.synthesis.job import build_dual, load_dual_job, make_dual_env
+    from core.synthesis.steering import SpeedSteering
+
+    job = load_dual_job(dual_job)
+    problem = build_dual(job)
+    fps = problem.clips.fps
+    env = make_dual_env(job, problem, num_envs=2, segments=0, seed=4, num_threads=1, init_noise=0.0)
+    env.steering = SpeedSteering(0.0, 1, max_tempo=1.0, straighten=3.0)
+    env.reset(seed=4)
+    env.steps_taken += int(2 * fps)  # 2 s since the segments started
+    env.history[0, -1, 3:7] = quat_mul(yaw_quat(0.2), env.history[0, -1, 3:7])  # env 0 turned 0.2 rad left
+    env.seg_count[:] = 1
+    env._forecast([0, 1])
+    drift = (1 - np.exp(-2.0 / 20.0)) * 0.1  # one 2 s segment at 0.1 rad/s into a 20 s average
+    np.testing.assert_allclose(env.drift.value, [drift, 0.0], atol=1e-9)
+    past = np.stack([features(env.seg_past[0, i], fps) for i in range(2)]).astype(np.float32)
+    drawn = problem.forecaster(past, 1, seed=env.forecast_seed)[0]  # (2, f, D): the draws _forecast took
+    layout = PoseLayout.for_nq(problem.humanoid.model.nq)
+    for i, correction in ((0, 3.0 * drift), (1, 0.0)):
+        played = drawn[i].astype(float)
+        played[:, layout.yaw_rate] -= correction
+        start = env.history[i, -1]
+        want = to_qpos(played, fps, start[:2], float(heading(start[3:7] / np.linalg.norm(start[3:7]))))
+        got = env.seg["qpos"][i, 1:]
+        np.testing.assert_allclose(heading(got[:, 3:7]), heading(want[:, 3:7]), atol=1e-5)
+        np.testing.assert_allclose(got[:, 7:], want[:, 7:], atol=1e-6)  # the poses are the draw's
+    assert 3.0 * drift * env.seg_len[0] / fps > 100 * 1e-5  # the correction shows well above the tolerance
+
+
 def test_synthesize_cli_steers_or_plays_one_draw_and_refuses_bad_values(dual_job, tmp_path):
     runs = {}
     for name, flags in {"steered": [], "one_draw": ["--candidates", "1"], "slow": ["--speed", "0"],
-                        "unguarded": ["--run-guard", "0"]}.items():
+                        "unguarded": ["--run-guard", "0"], "straightened": ["--straighten", "3"]}.items():
         out = tmp_path / f"{name}.npz"
         proc = core("synthesize", dual_job, "--seconds", 2, "--seed", 3, "--out", out, *flags)
         assert proc.returncode == 0, proc.stderr
@@ -448,7 +484,8 @@ def test_synthesize_cli_steers_or_plays_one_draw_and_refuses_bad_values(dual_job
                            (["--speed", "-2"], "--speed must be a speed >= 0"),
                            (["--max-tempo", "0.5"], "--max-tempo must be from 1 to 3"),
                            (["--run-guard", "-0.1"], "--run-guard must be a margin from 0 (off) to 1 m"),
-                           (["--run-guard", "nan"], "--run-guard must be a margin")):
+                           (["--run-guard", "nan"], "--run-guard must be a margin"),
+                           (["--straighten", "-1"], "--straighten must be a gain from 0 (off) to 10")):
         out = tmp_path / "bad.npz"
         proc = core("synthesize", dual_job, "--seconds", 1, "--out", out, *flags)
         assert proc.returncode != 0 and message in proc.stderr and not out.exists(), proc.stderr

@@ -1,10 +1,10 @@
 """`python -m core synthesize DIR --seconds S --seed N --out result.npz [--mean-action] [--json]
-[--candidates K] [--speed M_S] [--max-tempo T] [--run-guard M]`."""
+[--candidates K] [--speed M_S] [--max-tempo T] [--run-guard M] [--straighten G]`."""
 import json
 import os
 
-from ..synthesis.steering import (DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, MAX_TEMPO_LIMIT,
-                                  RUN_GUARD_LIMIT_M)
+from ..synthesis.steering import (DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, DEFAULT_STRAIGHTEN,
+                                  MAX_TEMPO_LIMIT, RUN_GUARD_LIMIT_M, STRAIGHTEN_LIMIT)
 
 
 def add_parser(subparsers):
@@ -29,6 +29,9 @@ def add_parser(subparsers):
     p.add_argument("--run-guard", type=float, default=None, metavar="M",
                    help="a running character whose root sinks to within M metres of the fall line slows to "
                         f"a walk instead of falling (default {DEFAULT_RUN_GUARD_M:g}; 0: off)")
+    p.add_argument("--straighten", type=float, default=None, metavar="G",
+                   help="turn each forecast G times the character's recent mean turning less, so that a steady "
+                        f"drift shrinks to 1 / (1 + G) of itself (default {DEFAULT_STRAIGHTEN:g}; 0: off)")
 
 
 def run(args):
@@ -48,13 +51,15 @@ def run(args):
         raise CommandError(f"--max-tempo must be from 1 to {MAX_TEMPO_LIMIT:g}, got {args.max_tempo}")
     if args.run_guard is not None and not 0 <= args.run_guard <= RUN_GUARD_LIMIT_M:
         raise CommandError(f"--run-guard must be a margin from 0 (off) to {RUN_GUARD_LIMIT_M:g} m, got {args.run_guard}")
+    if args.straighten is not None and not 0 <= args.straighten <= STRAIGHTEN_LIMIT:
+        raise CommandError(f"--straighten must be a gain from 0 (off) to {STRAIGHTEN_LIMIT:g}, got {args.straighten}")
     import torch
 
     # One character's networks run on batches of one: more threads only wait on each other
     # (on a loaded 2-core machine a 5 s synthesis took 23 s with 2 torch threads, 0.4 s with 1).
     torch.set_num_threads(1)
     synthesizer = load_synthesizer(args.job_dir, candidates=args.candidates, speed_m_s=args.speed,
-                                   max_tempo=args.max_tempo, run_guard_m=args.run_guard)
+                                   max_tempo=args.max_tempo, run_guard_m=args.run_guard, straighten=args.straighten)
     run_ = synthesize(synthesizer, args.seconds, args.seed, mean_action=args.mean_action)
     save_result(run_, args.out)
     humanoid = synthesizer.problem.humanoid

@@ -13,7 +13,8 @@ position relative to the humanoid's, in the heading frame; and the latent code z
 segment's forecast was decoded from (Alg. 1: the state holds x_t, x-hat_t and z), so the
 policy knows which of the CVAE's futures it is tracking. Training draws one future per
 segment; synthesis may draw several, track the one nearest a speed, and play it faster when
-it is slower than that, in a segment of fewer frames (`steering`, core.synthesis.steering),
+it is slower than that, in a segment of fewer frames, turned against the humanoid's recent
+drift (`steering`, core.synthesis.steering),
 and cut a segment short to forecast a walk for a runner about to fall (core.synthesis.run_guard).
 """
 import functools
@@ -26,6 +27,7 @@ from ..kinematic.poses import moved_to, root_start
 from .gait import root_speeds
 from .run_guard import WalkMatcher, is_running
 from .segments import reference_from_qpos
+from .steering import DriftAverage
 
 FAILED_PASTS = 128
 """Pasts an adaptive start draws from: those of the last this many failed segments."""
@@ -66,6 +68,8 @@ class DualEnv(ImitationEnv):
         self._pending = []
         self.steering = None
         """core.synthesis.steering.SpeedSteering, or None: one draw per segment (training)."""
+        self.drift = DriftAverage(n)
+        """Each env's recent mean turning, which steering.straighten feeds back."""
         self.walk_to = {}
         """Env -> the walk past (p, nq) its next segment is forecast from (the run guard's)."""
         self.guarded = np.zeros(n, dtype=bool)
@@ -165,7 +169,10 @@ class DualEnv(ImitationEnv):
             self.seg_past[1, i] = self.seg_past[0, i]
             self.seg_past[0, i] = pasts[b]
             xy, h = root_start(self.history[i, -1])
-            q = to_qpos(self.steering.played(feats[b], layout) if self.steering else feats[b], fps, xy, h)
+            if self.steering:
+                self.drift.segment_start(i, h, self.steps_taken / fps, restarted=self.seg_count[i] == 0)
+                played = self.steering.played(feats[b], layout, self.drift.value[i])
+            q = to_qpos(played if self.steering else feats[b], fps, xy, h)
             self.seg_len[i] = q.shape[0]
             seg_q = np.concatenate([self.datas[i].qpos[None].copy(), q], axis=0)
             seg_q[1:, 2] += self.lift
@@ -272,6 +279,7 @@ class DualEnv(ImitationEnv):
         if seed is not None:
             self.rng = np.random.default_rng(seed)
             self.forecast_seed = int(seed) * 1_000_003
+        self.drift = DriftAverage(self.num_envs)
         for i in range(self.num_envs):
             self._new_episode(i)
         return self._observe(self._gather())

@@ -37,6 +37,16 @@ DEFAULT_RUN_GUARD_M = 0.10
 """The run guard's margin above the fall line, m (core.synthesis.run_guard; 0: off)."""
 RUN_GUARD_LIMIT_M = 1.0
 """The setting's bound: a margin of 1 m puts every standing character within it."""
+DEFAULT_STRAIGHTEN = 0.0
+"""Gain of the drift feedback (SpeedSteering.straighten; 0: off)."""
+STRAIGHTEN_LIMIT = 10.0
+"""The setting's bound: a gain of 10 turns every data turn into a tenth of it."""
+DRIFT_TIME_S = 20.0
+"""Time constant of a character's turning average (DriftAverage): longer than a turn of the
+data (a few seconds), shorter than the minutes a steady drift goes on for."""
+MAX_TURN_CORRECTION = 0.3
+"""The most a forecast's yaw rate is offset by, rad/s: a walk of 1.1 m/s on a circle of 3.7 m
+radius, still a walk the data has (38_03 jogs at 1.1 rad/s)."""
 
 
 def forecast_speeds(feats, layout):
@@ -88,6 +98,10 @@ class SpeedSteering:
     candidates: int = DEFAULT_CANDIDATES
     max_tempo: float = DEFAULT_MAX_TEMPO
     run_guard_m: float = DEFAULT_RUN_GUARD_M
+    straighten: float = DEFAULT_STRAIGHTEN
+    """Gain g of the drift feedback: each forecast turns g times the character's recent mean
+    turning (DriftAverage) less, up to MAX_TURN_CORRECTION rad/s (0: as drawn). In closed loop a
+    steady drift b becomes b / (1 + g), and a turn of the data a (1 + g)-th of its angle."""
 
     def __post_init__(self):
         if not (np.isfinite(self.speed_m_s) and self.speed_m_s >= 0):
@@ -99,6 +113,9 @@ class SpeedSteering:
         if not (np.isfinite(self.run_guard_m) and 0 <= self.run_guard_m <= RUN_GUARD_LIMIT_M):
             raise ValueError(f"steering run_guard_m must be a margin from 0 (off) to {RUN_GUARD_LIMIT_M:g} m, "
                              f"got {self.run_guard_m!r}")
+        if not (np.isfinite(self.straighten) and 0 <= self.straighten <= STRAIGHTEN_LIMIT):
+            raise ValueError(f"steering straighten must be a gain from 0 (off) to {STRAIGHTEN_LIMIT:g}, "
+                             f"got {self.straighten!r}")
 
     def pick(self, feats, layout):
         """feats (K, B, f, D) -> (B,) index of the forecast to play for each character."""
@@ -111,7 +128,46 @@ class SpeedSteering:
             return 1.0
         return float(np.clip(self.speed_m_s / speed, 1.0, self.max_tempo))
 
-    def played(self, feats, layout):
-        """feats (f, D), the chosen forecast -> the features to play: as drawn, or quickened by its tempo."""
+    def turn_correction(self, drift_rad_s):
+        """A character's mean turning (rad/s, + left) -> the yaw rate (rad/s) its next forecast
+        turns less: straighten x drift, within +-MAX_TURN_CORRECTION."""
+        return float(np.clip(self.straighten * drift_rad_s, -MAX_TURN_CORRECTION, MAX_TURN_CORRECTION))
+
+    def played(self, feats, layout, drift_rad_s=0.0):
+        """feats (f, D), the chosen forecast -> the features to play: as drawn, or quickened by
+        its tempo, and turned less by turn_correction(drift_rad_s) (the root path bends the
+        other way; the poses are the forecast's)."""
         tempo = self.tempo(feats, layout)
-        return quickened(feats, tempo, layout) if tempo > 1.0 else feats
+        out = quickened(feats, tempo, layout) if tempo > 1.0 else feats
+        correction = self.turn_correction(drift_rad_s)
+        if correction:
+            out = np.array(out, float)
+            out[:, layout.yaw_rate] -= correction
+        return out
+
+
+class DriftAverage:
+    """Each character's mean turning, rad/s (+ left), averaged over the segments it played
+    with an exponential window of DRIFT_TIME_S: the drift SpeedSteering.straighten feeds back.
+
+        drift = DriftAverage(n)
+        drift.segment_start(i, heading_rad, now_s, restarted)   # at each new segment of character i
+        drift.value[i]                                   # its mean turning so far
+
+    A segment's turning is the heading change from its start to the next one's over the time
+    between them; the pelvis sways a few hundredths of a radian within a step, which the window
+    averages out. A restart (a new episode, a fall) starts a new segment without a turning."""
+
+    def __init__(self, n, time_s=DRIFT_TIME_S):
+        self.time_s = float(time_s)
+        self.value = np.zeros(n)
+        self._heading = np.zeros(n)
+        self._start_s = np.full(n, np.nan)  # nan: no segment started in this episode yet
+
+    def segment_start(self, i, heading_rad, now_s, restarted=False):
+        """Character i starts a segment at `now_s` (s, its clock) facing `heading_rad`."""
+        elapsed = now_s - self._start_s[i]
+        if not restarted and elapsed > 0:
+            turn = float(np.angle(np.exp(1j * (heading_rad - self._heading[i])))) / elapsed  # wrapped
+            self.value[i] += (1.0 - np.exp(-elapsed / self.time_s)) * (turn - self.value[i])
+        self._heading[i], self._start_s[i] = heading_rad, now_s

@@ -41,27 +41,29 @@ class Synthesizer:
     the CVAE's single draw per segment."""
 
 
-def load_synthesizer(job_dir, candidates=None, speed_m_s=None, max_tempo=None, run_guard_m=None):
+def load_synthesizer(job_dir, candidates=None, speed_m_s=None, max_tempo=None, run_guard_m=None, straighten=None):
     """The Synthesizer of a train-dual job folder (config.json, its kinematic job, and the
     best policy it evaluated while training, best.pt, else its last, policy.pt), steered
     toward `speed_m_s` (None: the training clips' median speed) by choosing among
     `candidates` forecasts per segment (None: steering.DEFAULT_CANDIDATES) and playing the
     chosen one up to `max_tempo` times as fast (None: steering.DEFAULT_MAX_TEMPO), a runner
     about to fall slowing to a walk `run_guard_m` above the fall line (None:
-    steering.DEFAULT_RUN_GUARD_M; 0: off); candidates 1 and max_tempo 1: no steering, the
-    paper's single draw (and no run guard)."""
+    steering.DEFAULT_RUN_GUARD_M; 0: off), each forecast turned against the character's drift
+    with gain `straighten` (None: steering.DEFAULT_STRAIGHTEN; 0: off); candidates 1 and
+    max_tempo 1: no steering, the paper's single draw (and no run guard, no straightening)."""
     from ..jobs import load_policy, policy_file
     from .job import build_dual, load_dual_job
 
     job = load_dual_job(job_dir)
     problem = build_dual(job)
     return Synthesizer(job, problem, load_policy(policy_file(job_dir)[0]),
-                       steering_for(problem, candidates, speed_m_s, max_tempo, run_guard_m))
+                       steering_for(problem, candidates, speed_m_s, max_tempo, run_guard_m, straighten))
 
 
-def steering_for(problem, candidates=None, speed_m_s=None, max_tempo=None, run_guard_m=None):
+def steering_for(problem, candidates=None, speed_m_s=None, max_tempo=None, run_guard_m=None, straighten=None):
     """The SpeedSteering of load_synthesizer's arguments (None for one draw played as drawn)."""
-    from .steering import DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, SpeedSteering, data_speed
+    from .steering import (DEFAULT_CANDIDATES, DEFAULT_MAX_TEMPO, DEFAULT_RUN_GUARD_M, DEFAULT_STRAIGHTEN,
+                           SpeedSteering, data_speed)
 
     candidates = DEFAULT_CANDIDATES if candidates is None else candidates
     max_tempo = DEFAULT_MAX_TEMPO if max_tempo is None else max_tempo
@@ -69,7 +71,8 @@ def steering_for(problem, candidates=None, speed_m_s=None, max_tempo=None, run_g
         return None
     speed = data_speed(problem) if speed_m_s is None else float(speed_m_s)
     guard = DEFAULT_RUN_GUARD_M if run_guard_m is None else float(run_guard_m)
-    return SpeedSteering(speed, candidates, float(max_tempo), guard)
+    gain = DEFAULT_STRAIGHTEN if straighten is None else float(straighten)
+    return SpeedSteering(speed, candidates, float(max_tempo), guard, gain)
 
 
 ACTION_SEED_OFFSET = 104_729
