@@ -439,7 +439,7 @@ def test_a_straightened_segment_turns_less_by_the_gain_times_the_humanoids_drift
     """steering.straighten: the next segment is the drawn forecast with its yaw rate lowered by
     gain x the humanoid's mean turning (DriftAverage over its segments), the poses unchanged;
     a humanoid that did not turn gets the draw as it is."""
-    from core.kinematic.poses import PoseLayout, features, heading, to_qpos, yaw_quat
+    from core.kinematic.poses import HINGES_START, ROOT_QUAT, PoseLayout, features, heading, to_qpos, yaw_quat
     from core.rotations import quat_mul
     from core.synthesis.job import build_dual, load_dual_job, make_dual_env
     from core.synthesis.steering import SpeedSteering
@@ -451,7 +451,7 @@ def test_a_straightened_segment_turns_less_by_the_gain_times_the_humanoids_drift
     env.steering = SpeedSteering(0.0, 1, max_tempo=1.0, straighten=3.0)
     env.reset(seed=4)
     env.steps_taken += int(2 * fps)  # 2 s since the segments started
-    env.history[0, -1, 3:7] = quat_mul(yaw_quat(0.2), env.history[0, -1, 3:7])  # env 0 turned 0.2 rad left
+    env.history[0, -1, ROOT_QUAT] = quat_mul(yaw_quat(0.2), env.history[0, -1, ROOT_QUAT])  # env 0 turned 0.2 rad left
     env.seg_count[:] = 1
     env._forecast([0, 1])
     drift = (1 - np.exp(-2.0 / 20.0)) * 0.1  # one 2 s segment at 0.1 rad/s into a 20 s average
@@ -463,10 +463,10 @@ def test_a_straightened_segment_turns_less_by_the_gain_times_the_humanoids_drift
         played = drawn[i].astype(float)
         played[:, layout.yaw_rate] -= correction
         start = env.history[i, -1]
-        want = to_qpos(played, fps, start[:2], float(heading(start[3:7] / np.linalg.norm(start[3:7]))))
+        want = to_qpos(played, fps, start[:2], float(heading(start[ROOT_QUAT] / np.linalg.norm(start[ROOT_QUAT]))))
         got = env.seg["qpos"][i, 1:]
-        np.testing.assert_allclose(heading(got[:, 3:7]), heading(want[:, 3:7]), atol=1e-5)
-        np.testing.assert_allclose(got[:, 7:], want[:, 7:], atol=1e-6)  # the poses are the draw's
+        np.testing.assert_allclose(heading(got[:, ROOT_QUAT]), heading(want[:, ROOT_QUAT]), atol=1e-5)
+        np.testing.assert_allclose(got[:, HINGES_START:], want[:, HINGES_START:], atol=1e-6)  # the poses are the draw's
     assert 3.0 * drift * env.seg_len[0] / fps > 100 * 1e-5  # the correction shows well above the tolerance
 
 
