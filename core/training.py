@@ -73,7 +73,7 @@ its ends (evaluation.interval_s 0); saved jobs keep what they trained with.
 75 / 31 mm at 21.2 % of body weight against 62 / 27 mm at 27.0 %: less force for more error,
 neither at the targets; not kept."""
 IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True,
-                               "torque_scale": 1.5}
+                               "torque_scale": 1.5, "solver": "pgs"}
 """Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
 a third fewer physics steps per sample, so ~1.27x the samples in a minute (bench_quality, one
 core per job, side by side, seed 0). At equal minutes it tracked as well or better: 5 min on
@@ -96,7 +96,16 @@ N m): at x1 the ankles were at their limit in 8-13 % of 35_17's frames and of a 
 walk's steps. Alone, x1.5 gave 35_17 65 / 21 mm at 40.5 % against 49 / 18 at 55 %, 05_06
 79 / 41, 15.7 % against 76 / 38, 18.1 %, 05_13 59 / 46, 11.9 % against 60 / 49, 12.6 %,
 90_05 52 / 30, 13.0 % against 44 / 23, 13.5 %; with the lift cap (NEW_IMITATION_ENV_DEFAULTS)
-it lets the legs carry what the cap takes from the residual force."""
+it lets the legs carry what the cap takes from the residual force.
+MuJoCo's PGS constraint solver, not its default Newton (session 23): 1.1-1.3x the samples in
+the same minutes (the clip's contacts are few, and PGS steps cheaply through them). 10 pairs
+(bench_quality, 10 minutes, one core per job, side by side: every bench clip on seed 1, 05_06,
+35_17 and 90_05 also on seed 0), the best policy by each mark, mean over the pairs, PGS
+against Newton: at 3 minutes 4 of 10 whole against 3, world / root-relative MPJPE 107 / 58 mm
+against 143 / 73; at 5 minutes 8 and 8 whole, 71 / 44 against 82 / 48; at 10 minutes 10 and 10
+whole, 54 / 29 against 56 / 33 (world better on 6 of 10 pairs, root-relative on 7, 2 equal), residual force 16.3 % of body weight
+against 16.1 % (lower on 5 of 10; 05_06 seed 0 +4.1 points, 02_01 +1.9), penetration and
+skating the same (README, Quality: session 23)."""
 IMITATION_EVALUATION_DEFAULTS = {"physics_refine": 2}
 """New imitation jobs play their evaluations, and so Bake, at 600 Hz on a floor of 0.0035 s:
 twice the training's rate, and the floor as hard as that rate allows (two steps, as the

@@ -94,3 +94,19 @@ def test_new_jobs_cap_the_residual_lift_on_stronger_legs_saved_and_explicit_ones
     assert old.env.residual_max_lift is None and old.humanoid.torque_scale == 1.0
     assert resolve({"clip": walk, "env": {"residual_mode": "explicit"}}).env.residual_max_lift is None
     assert resolve({"clip": walk, "env": {"residual_max_lift": None}}).env.residual_max_lift is None  # off by choice
+
+
+def test_new_jobs_solve_contacts_with_pgs_saved_ones_keep_newton_and_a_users_solver_wins(walk, tmp_path):
+    import mujoco
+
+    job = resolve({"clip": walk})
+    assert job.humanoid.solver == "pgs"
+    assert make_env(job, *build_problem(job)[1:], num_envs=1).model.opt.solver == mujoco.mjtSolver.mjSOL_PGS
+    saved = job.to_dict()
+    assert saved["humanoid"]["solver"] == "pgs"  # spelled out: the job resumes on the solver it trained with
+    del saved["humanoid"]["solver"]  # a job saved before the setting (session 22)
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    old = read_config_file(str(tmp_path / "config.json"))
+    assert old.humanoid.solver == "newton"
+    assert make_env(old, *build_problem(old)[1:], num_envs=1).model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
+    assert resolve({"clip": walk, "humanoid": {"solver": "newton"}}).humanoid.solver == "newton"

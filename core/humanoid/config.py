@@ -42,17 +42,12 @@ class HumanoidConfig:
     with the body geoms' own (solref 0.02, friction 1): the time constant is the mean of the two
     (so a floor_timeconst_s of 0.01 gave contacts of 0.015) and the friction the larger."""
     solver: str = "newton"
-    """MuJoCo's constraint solver: 'newton' (its default), 'pgs' or 'cg'. On the dual job's
-    humanoid (nv 66, 2-3 contacts) PGS stepped 1.27x as fast as Newton, its qpos 3e-5 off
-    after 15 substeps; CG was no faster (session 21, raw mj_step on 160 states of a policy run).
-    Not a default yet: imitation jobs, 10 minutes, one core each, side by side, seed 0
-    (bench_quality; success, world / root-relative MPJPE, residual force as % of body weight,
-    samples of the best policy), PGS against Newton: 05_06 whole, 82 / 46 mm, 21.9 %, 0.92 M
-    against whole, 81 / 47 mm, 17.8 %, 0.82 M; 35_17 whole, 66 / 23 mm, 24.3 %, 1.02 M against
-    whole, 69 / 36 mm, 26.9 %, 0.45 M; 90_05 whole, 38 / 20 mm, 13.9 %, 1.28 M against whole,
-    39 / 20 mm, 13.9 %, 1.10 M. 1.1-1.2x the samples in the same minutes, world MPJPE better
-    at 5 minutes on all three (115 / 79 / 52 mm against 124 / 101 / 65) and the same at 10;
-    the residual force mixed. One seed: more seeds and clips before it becomes the default."""
+    """MuJoCo's constraint solver: 'newton' (its default), 'pgs' or 'cg'. New imitation jobs
+    take PGS (core.training.IMITATION_HUMANOID_DEFAULTS: 1.1-1.3x the samples in the same
+    minutes and MPJPE as good or better, 10 pairs); dual jobs and saved jobs keep Newton (a
+    control policy is trained for its physics). On the dual job's humanoid (nv 66, 2-3
+    contacts) PGS stepped 1.27x as fast as Newton, its qpos 3e-5 off after 15 substeps; CG was
+    no faster (session 21, raw mj_step on 160 states of a policy run)."""
 
     def __post_init__(self):
         if self.solver not in SOLVERS:
