@@ -71,18 +71,19 @@ def test_a_quickened_forecast_covers_the_same_path_in_less_time():
 
 def test_straightening_offsets_a_forecasts_yaw_rate_against_the_drift_within_its_cap():
     from core.kinematic.poses import PoseLayout
-    from core.synthesis.steering import MAX_TURN_CORRECTION, SpeedSteering
+    from core.synthesis.steering import DEFAULT_STRAIGHTEN, MAX_TURN_CORRECTION, SpeedSteering
 
     layout = PoseLayout.for_nq(35)
     feats = np.zeros((10, layout.dim))
     feats[:, layout.vel.start] = 2.0  # fast enough: not quickened
     feats[:, layout.yaw_rate] = 0.05
+    assert SpeedSteering(1.0).straighten == DEFAULT_STRAIGHTEN > 0  # on by default
     steer = SpeedSteering(1.0, straighten=2.0)
     assert steer.turn_correction(0.06) == pytest.approx(0.12)
     assert steer.turn_correction(-0.5) == -MAX_TURN_CORRECTION  # a tight turn is not undone at once
     np.testing.assert_allclose(steer.played(feats, layout, 0.06)[:, layout.yaw_rate], 0.05 - 0.12)
     np.testing.assert_array_equal(steer.played(feats, layout, 0.0), feats)
-    np.testing.assert_array_equal(SpeedSteering(1.0).played(feats, layout, 0.06), feats)  # the default: off
+    np.testing.assert_array_equal(SpeedSteering(1.0, straighten=0.0).played(feats, layout, 0.06), feats)  # off
     assert feats[0, layout.yaw_rate] == 0.05  # the draw itself is left as it was
     for bad in (-1.0, float("nan"), 11.0):
         with pytest.raises(ValueError, match="straighten must be a gain from 0"):

@@ -22,6 +22,17 @@ closes the loop: the simulated past is then as fast as the data's, and the CVAE 
 that. 8 draws with a tempo of at most 1.15 / 1.3 / 1.5: 1.079 / 1.105 / 1.105 m/s (seed 0;
 seed 3: 0.923 at 1.0, 1.044 / 1.100 / 1.104), 0 falls, residual force +1 %, skating 0.37 ->
 0.39 m/s. Above 1.3 nothing more is gained: the control policy does not keep up.
+
+Straightening (`straighten`, a gain): the bundled model's characters drift left, +0.06 to
++0.09 rad/s over 600 s (a circle of about 15 m), as the data does pooled (+0.12, its tight
+turns) but not its straight walks. The draws of one past differ little in turning (0.012 rad/s
+apart on average), so choosing among them cannot straighten the walk; instead each played
+forecast's yaw rate is lowered by gain x the character's mean turning over the last ~20 s
+(DriftAverage), which bends its root path the other way and leaves its poses as drawn. That
+halves the drift at a gain of 4 (+0.028 to +0.043 rad/s), and no more than that: the control
+policy turns left of what it tracks (at gain 4 the played forecasts turn right at -0.035 rad/s
+on average, the humanoid left at +0.035), and each segment starts from the humanoid's own
+heading, so that lean is never taken back.
 """
 import dataclasses
 
@@ -37,8 +48,13 @@ DEFAULT_RUN_GUARD_M = 0.10
 """The run guard's margin above the fall line, m (core.synthesis.run_guard; 0: off)."""
 RUN_GUARD_LIMIT_M = 1.0
 """The setting's bound: a margin of 1 m puts every standing character within it."""
-DEFAULT_STRAIGHTEN = 0.0
-"""Gain of the drift feedback (SpeedSteering.straighten; 0: off)."""
+DEFAULT_STRAIGHTEN = 4.0
+"""Gain of the drift feedback (SpeedSteering.straighten; 0: off). The bundled model, seeds 0-4
+x 600 s, gains 0 / 1 / 2 / 4 / 8: mean net turning +0.072 / 0.060 / 0.042 / 0.034 / 0.027 rad/s
+(seed range at 4: +0.028..+0.043, at 0: +0.061..+0.094), skating 0.425 / 0.427 / 0.425 / 0.426 /
+0.430 m/s, right-foot stance 63.4 / 63.6 / 63.8 / 63.8 / 64.4 %, 0 falls each, residual force
+17.7 % each; 40 run starts x 15 s: 4 falls at gains 0 and 2, 5 at 4 (seed 24, which walks on
+at 0). Past 4 the turning falls little and the skating rises (module docstring: why)."""
 STRAIGHTEN_LIMIT = 10.0
 """The setting's bound: a gain of 10 turns every data turn into a tenth of it."""
 DRIFT_TIME_S = 20.0
