@@ -30,8 +30,8 @@ def add_parser(subparsers):
                    help="a running character whose root sinks to within M metres of the fall line slows to "
                         f"a walk instead of falling (default {DEFAULT_RUN_GUARD_M:g}; 0: off)")
     p.add_argument("--straighten", type=float, default=None, metavar="G",
-                   help="turn each forecast G times the character's recent mean turning less, so that a steady "
-                        f"drift shrinks to 1 / (1 + G) of itself (default {DEFAULT_STRAIGHTEN:g}; 0: off)")
+                   help="turn each forecast G times the character's recent mean turning less, against a steady "
+                        f"drift (default {DEFAULT_STRAIGHTEN:g}, which halves the bundled model's; 0: off)")
 
 
 def run(args):

@@ -169,10 +169,11 @@ class DualEnv(ImitationEnv):
             self.seg_past[1, i] = self.seg_past[0, i]
             self.seg_past[0, i] = pasts[b]
             xy, h = root_start(self.history[i, -1])
+            played = feats[b]
             if self.steering:
                 self.drift.segment_start(i, h, self.steps_taken / fps, restarted=self.seg_count[i] == 0)
-                played = self.steering.played(feats[b], layout, self.drift.value[i])
-            q = to_qpos(played if self.steering else feats[b], fps, xy, h)
+                played = self.steering.played(played, layout, self.drift.value[i])
+            q = to_qpos(played, fps, xy, h)
             self.seg_len[i] = q.shape[0]
             seg_q = np.concatenate([self.datas[i].qpos[None].copy(), q], axis=0)
             seg_q[1:, 2] += self.lift

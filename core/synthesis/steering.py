@@ -56,7 +56,7 @@ x 600 s, gains 0 / 1 / 2 / 4 / 8: mean net turning +0.072 / 0.060 / 0.042 / 0.03
 17.7 % each; 40 run starts x 15 s: 4 falls at gains 0 and 2, 5 at 4 (seed 24, which walks on
 at 0). Past 4 the turning falls little and the skating rises (module docstring: why)."""
 STRAIGHTEN_LIMIT = 10.0
-"""The setting's bound: a gain of 10 turns every data turn into a tenth of it."""
+"""The setting's bound: at 8 the turning hardly fell further and the skating rose."""
 DRIFT_TIME_S = 20.0
 """Time constant of a character's turning average (DriftAverage): longer than a turn of the
 data (a few seconds), shorter than the minutes a steady drift goes on for."""
@@ -116,8 +116,9 @@ class SpeedSteering:
     run_guard_m: float = DEFAULT_RUN_GUARD_M
     straighten: float = DEFAULT_STRAIGHTEN
     """Gain g of the drift feedback: each forecast turns g times the character's recent mean
-    turning (DriftAverage) less, up to MAX_TURN_CORRECTION rad/s (0: as drawn). In closed loop a
-    steady drift b becomes b / (1 + g), and a turn of the data a (1 + g)-th of its angle."""
+    turning (DriftAverage) less, up to MAX_TURN_CORRECTION rad/s (0: as drawn). Were the
+    humanoid to follow its forecasts' heading, a steady drift b would become b / (1 + g); it
+    leans off them, and gain 4 halves the bundled model's drift (DEFAULT_STRAIGHTEN)."""
 
     def __post_init__(self):
         if not (np.isfinite(self.speed_m_s) and self.speed_m_s >= 0):
@@ -168,7 +169,7 @@ class DriftAverage:
 
         drift = DriftAverage(n)
         drift.segment_start(i, heading_rad, now_s, restarted)   # at each new segment of character i
-        drift.value[i]                                   # its mean turning so far
+        drift.value[i]                                          # its mean turning so far
 
     A segment's turning is the heading change from its start to the next one's over the time
     between them; the pelvis sways a few hundredths of a radian within a step, which the window
