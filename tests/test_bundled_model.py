@@ -58,8 +58,8 @@ def test_the_bundled_synthesizer_walks_two_minutes_without_a_fall_facing_every_w
     (EnvConfig.canonical_tilt): it fell only facing away from the data's way. Now it walks
     120 s on seed 1, sampled actions, at least a fifth of it facing more than 90 degrees away
     (about 10 s on one core; seed 1 starts from a run, which the run guard slows to a walk;
-    the shipped policy of session 22 faces away 64 % of the time on seed 1, 31 % on seed 0,
-    12 % on seed 3)."""
+    session 23's shipped policy walks straight, so whichever way a seed starts it keeps: it
+    faces away 93 % of the time on seed 1, 2 % on seed 0, none on seed 3)."""
     from core.kinematic.poses import ROOT_QUAT, heading
     from core.synthesis.synthesize import load_synthesizer, synthesize
 

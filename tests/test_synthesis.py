@@ -439,7 +439,7 @@ def test_a_straightened_segment_turns_less_by_the_gain_times_the_humanoids_drift
     """steering.straighten: the next segment is the drawn forecast with its yaw rate lowered by
     gain x the humanoid's mean turning (DriftAverage over its segments), the poses unchanged;
     a humanoid that did not turn gets the draw as it is."""
-    from core.kinematic.poses import HINGES_START, ROOT_QUAT, PoseLayout, features, heading, to_qpos, yaw_quat
+    from core.kinematic.poses import HINGES_START, ROOT_QUAT, PoseLayout, features, heading, root_start, to_qpos, yaw_quat
     from core.rotations import quat_mul
     from core.synthesis.job import build_dual, load_dual_job, make_dual_env
     from core.synthesis.steering import SpeedSteering
@@ -462,8 +462,7 @@ def test_a_straightened_segment_turns_less_by_the_gain_times_the_humanoids_drift
     for i, correction in ((0, 3.0 * drift), (1, 0.0)):
         played = drawn[i].astype(float)
         played[:, layout.yaw_rate] -= correction
-        start = env.history[i, -1]
-        want = to_qpos(played, fps, start[:2], float(heading(start[ROOT_QUAT] / np.linalg.norm(start[ROOT_QUAT]))))
+        want = to_qpos(played, fps, *root_start(env.history[i, -1]))
         got = env.seg["qpos"][i, 1:]
         np.testing.assert_allclose(heading(got[:, ROOT_QUAT]), heading(want[:, ROOT_QUAT]), atol=1e-5)
         np.testing.assert_allclose(got[:, HINGES_START:], want[:, HINGES_START:], atol=1e-6)  # the poses are the draw's
