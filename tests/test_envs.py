@@ -188,6 +188,36 @@ def test_residual_max_lift_caps_the_upward_force_only(problem):
             EnvConfig(**bad)
 
 
+def test_residual_max_push_caps_the_horizontal_force_and_keeps_its_direction(problem):
+    """env.residual_max_push: the applied horizontal force is at most that share of body
+    weight, in the direction the policy asked; the lift and a small push are untouched, the
+    regularizer sees the whole action, MuJoCo gets the capped force, and the cap needs the
+    implicit root force."""
+    env = make(problem, residual_mode="implicit", residual_max_push=0.1)
+    env.reset(seed=0)
+    weight = problem[0].mass_kg * 9.81
+    state = env._gather(bodies_only=True)
+    a = np.zeros((2, 6))
+    a[0, :3] = np.array([0.3, -0.4, 0.5]) * weight / env.residual.scale  # half a body weight sideways, and up
+    a[1, :3] = np.array([0.03, 0.04, 0.0]) * weight / env.residual.scale  # 5 % of body weight: under the cap
+    w = env.residual.wrenches(a, state["qpos"][:, 3:7], state["xpos"][:, :1], state["xmat"][:, :1], state["xipos"][:, :1])
+    free = make(problem, residual_mode="implicit")
+    free.reset(seed=0)
+    asked = free.residual.wrenches(a, state["qpos"][:, 3:7], state["xpos"][:, :1], state["xmat"][:, :1],
+                                   state["xipos"][:, :1])["force"]
+    push = w["force"][0, 0, :2]
+    assert np.linalg.norm(push) == pytest.approx(0.1 * weight)
+    np.testing.assert_allclose(push / np.linalg.norm(push), asked[0, 0, :2] / np.linalg.norm(asked[0, 0, :2]))
+    assert w["force"][0, 0, 2] == pytest.approx(0.5 * weight)
+    np.testing.assert_allclose(w["force"][1], asked[1])
+    np.testing.assert_allclose(w["qfrc_root"][0, :3], w["force"][0, 0])  # what MuJoCo gets
+    np.testing.assert_array_equal(env.residual.regularized(a), free.residual.regularized(a))
+    with pytest.raises(ConfigError, match="residual_max_push"):
+        EnvConfig(residual_max_push=0.1, residual_mode="explicit")
+    with pytest.raises(ConfigError, match="residual_max_push"):
+        EnvConfig(residual_max_push=-0.1)
+
+
 def test_implicit_yaw_torque_turns_the_root_unless_dropped(problem):
     def torque_and_roots(**config):
         env = make(problem, residual_mode="implicit", **config)
@@ -322,6 +352,71 @@ def test_foot_velocity_term_by_hand_and_off_by_default():
     sliding = np.array([[[0.3, 0.0], [0.0, 0.4]]])  # one foot at 0.3 m/s, the other 0.4 m/s
     assert R.foot_velocity_term(sliding, ref, 2.0)[0] == pytest.approx((np.exp(-2.0 * 0.09) + np.exp(-2.0 * 0.16)) / 2)
     assert RewardConfig().w_foot_vel == 0.0 and reward_config("ballet").w_foot_vel == 0.0
+
+
+def test_foot_height_term_by_hand_asks_for_a_foot_on_the_floor_where_the_reference_sinks_and_is_off_by_default():
+    on_floor = np.zeros((1, 2))
+    assert R.foot_height_term(on_floor, on_floor, 600.0)[0] == pytest.approx(1.0)
+    sunk = np.array([[-0.02, 0.0]])  # a forecast's foot 2 cm into the floor asks for one on it
+    assert R.foot_height_term(on_floor, sunk, 600.0)[0] == pytest.approx(1.0)
+    assert R.foot_height_term(sunk, sunk, 600.0)[0] == pytest.approx((np.exp(-600 * 0.0004) + 1) / 2)
+    lifted = np.array([[0.05, 0.0]])  # the reference lifts one foot 5 cm; the simulated one stays down
+    assert R.foot_height_term(on_floor, lifted, 600.0)[0] == pytest.approx((np.exp(-600 * 0.0025) + 1) / 2)
+    assert RewardConfig().w_foot_height == 0.0 and reward_config("dual").w_foot_height == 0.0
+    with pytest.raises(ConfigError, match="w_foot_height"):
+        reward_config("dual", w_foot_height=-0.1)
+
+
+def test_foot_boxes_measure_a_foot_from_its_body_pose_as_the_geoms_lowest_point(problem):
+    from core.envs.foot_height import FootBoxes, quat_z_row
+    from core.reference import lowest_geom_z
+
+    hum, ref = problem
+    m, d = hum.model, mujoco.MjData(hum.model)
+    feet = hum.body_ids[[k for k, p in enumerate(hum.plan) if p.role == "foot"]]
+    boxes = FootBoxes(m, feet)
+    rng = np.random.default_rng(4)
+    for frame in (0, 57, 140):
+        d.qpos[:] = ref.qpos[frame]
+        d.qpos[3:7] = rng.normal(size=4)  # any root orientation, the feet upside down among them
+        d.qpos[3:7] /= np.linalg.norm(d.qpos[3:7])
+        mujoco.mj_kinematics(m, d)
+        expected = [lowest_geom_z(m, d, np.flatnonzero(m.geom_bodyid == f)) for f in feet]
+        from_mat = boxes.lowest_z(d.xpos[feet, 2], d.xmat[feet].reshape(-1, 3, 3)[:, 2])
+        from_quat = boxes.lowest_z(d.xpos[feet, 2], quat_z_row(d.xquat[feet]))
+        np.testing.assert_allclose(from_mat, expected, atol=1e-9)
+        np.testing.assert_allclose(from_quat, expected, atol=1e-9)
+    hand = hum.body_ids[[k for k, p in enumerate(hum.plan) if p.role == "hand"]][:1]
+    with pytest.raises(ValueError, match="no box geom"):
+        FootBoxes(m, hand)
+
+
+def test_foot_height_term_charges_a_foot_that_stays_low_where_the_reference_lifts_it(problem):
+    hum, ref = problem
+    rc = reward_config("ballet", w_foot_height=0.1)
+    env = ImitationEnv(hum, ref, EnvConfig(num_envs=1, num_threads=1, init_noise=0.0), rc, seed=0)
+    feet = env.feet
+    ref_z = env.ref_arrays["feet_z"]  # (T, 2) the dancer's feet over the floor
+    assert ref_z.shape == (ref.frames, 2)
+    frame = int(np.argmax(ref_z[:, 0]))  # the first foot at its highest
+    assert ref_z[frame, 0] > 0.1 and np.median(ref_z.min(axis=1)) == pytest.approx(0.0, abs=0.02)
+    env.reset(seed=0)
+    env.reset_at(0, frame, noise=False)
+    at_ref = env._gather()
+    no_action = np.zeros((1, env.residual.dim))
+    _, imitation_ref, terms_ref = env._reward(at_ref, no_action, at_ref)
+    assert terms_ref["foot_height"][0] == pytest.approx(1.0, abs=1e-6)  # the humanoid in the reference's pose
+    low = {**at_ref, "xpos": at_ref["xpos"].copy()}
+    low["xpos"][:, feet[0], 2] -= 0.05  # that foot 5 cm lower than the dancer's
+    _, imitation_low, terms_low = env._reward(low, no_action, at_ref)
+    assert terms_low["foot_height"][0] == pytest.approx((np.exp(-rc.k_foot_height * 0.0025) + 1) / 2, abs=1e-6)
+    # the end-effector term sees the foot from the root too, so compare the foot-height term's share alone
+    weights = sum(w for w in (rc.w_pose, rc.w_vel, rc.w_ee, rc.w_root, rc.w_root_vel, rc.w_com, rc.w_root_xy,
+                                 rc.w_heading, rc.w_foot_vel, rc.w_foot_height))
+    share = rc.w_foot_height * (terms_ref["foot_height"][0] - terms_low["foot_height"][0]) / weights
+    others = rc.w_ee * (terms_ref["ee"][0] - terms_low["ee"][0]) / weights
+    assert imitation_ref[0] - imitation_low[0] == pytest.approx(share + others)
+    assert share > 0.02
 
 
 def test_foot_velocity_term_charges_a_foot_that_slides_where_the_reference_does_not(problem):

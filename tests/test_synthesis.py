@@ -563,12 +563,15 @@ def test_a_dual_job_scales_its_kinematic_models_humanoids_torque_limits(dual_job
             resolve_dual({"kinematic": "k", "torque_scale": bad})
 
 
-def test_a_dual_job_with_the_foot_velocity_term_reads_its_forecasts_feet(dual_job):
+def test_a_dual_job_with_the_foot_terms_reads_its_forecasts_feet(dual_job):
+    import mujoco
+
     from core.envs.imitation import horizontal_velocities
+    from core.reference import lowest_geom_z
     from core.synthesis.job import build_dual, load_dual_job, make_dual_env
 
     job = load_dual_job(dual_job)
-    job = dataclasses.replace(job, reward=dataclasses.replace(job.reward, w_foot_vel=0.1))
+    job = dataclasses.replace(job, reward=dataclasses.replace(job.reward, w_foot_vel=0.1, w_foot_height=0.1))
     env = make_dual_env(job, build_dual(job), num_envs=2, segments=2, num_threads=1, init_noise=0.0)
     env.reset(seed=3)
     feet = env.velocity_feet
@@ -577,5 +580,14 @@ def test_a_dual_job_with_the_foot_velocity_term_reads_its_forecasts_feet(dual_jo
     n = env.seg_len[0] + 1  # a quickened segment is padded after its last frame
     np.testing.assert_allclose(env.seg["feet_vel_xy"][0, :n],
                                horizontal_velocities(env.seg["body_pos"][0, :n][:, feet], env.config.policy_fps))
+    # and its feet heights those of its own poses, by the kinematics of its qpos
+    model, data = env.model, mujoco.MjData(env.model)
+    foot_bodies = env.body_ids[feet]
+    for t in (0, n // 2, n - 1):
+        data.qpos[:] = env.seg["qpos"][0, t]
+        mujoco.mj_kinematics(model, data)
+        expected = [lowest_geom_z(model, data, np.flatnonzero(model.geom_bodyid == b)) for b in foot_bodies]
+        np.testing.assert_allclose(env.seg["feet_z"][0, t], expected, atol=1e-9)
     _, _, _, info = env.step(np.zeros((2, env.act_dim)))
-    assert np.all((info["terms"]["foot_vel"] > 0) & (info["terms"]["foot_vel"] <= 1))
+    for term in ("foot_vel", "foot_height"):
+        assert np.all((info["terms"][term] > 0) & (info["terms"][term] <= 1))

@@ -34,6 +34,10 @@ class RewardConfig:
     root-relative mm, % of body weight, skating with the reference's own): 0.2 gave 05_06
     82 / 44, 13.2 %, 0.37 (0.20) against 78 / 43, 13.9 %, 0.36, and 35_17 70 / 30, 24.0 %, 0.31
     (0.34) against 63 / 27, 24.6 %, 0.31: 05_06's sliding is not what it fixes."""
+    w_foot_height: float = 0.0
+    """Weight of the feet's height above the floor term (not in the paper: the end-effector
+    term sees the feet from the root, so a foot that shuffles low under a low root costs it
+    nothing; core.envs.rewards.foot_height_term)."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0
@@ -55,6 +59,9 @@ class RewardConfig:
     k_foot_vel: float = 4.0
     """Per foot exp(-k * squared horizontal velocity error, (m/s)^2), averaged over the feet:
     0.70 at 0.3 m/s, 0.37 at 0.5 m/s, 0.02 at 1 m/s."""
+    k_foot_height: float = 600.0
+    """Per foot exp(-k * squared height error, m^2), averaged over the feet: 0.94 at 1 cm,
+    0.79 at 2 cm, 0.22 at 5 cm (a walk's swing foot rises 5-10 cm)."""
     k_residual: float = 1.0
     """exp(-k * squared residual action (force in units of the scale, contact point in m))."""
     w_residual_end: float | None = None
@@ -196,6 +203,12 @@ class EnvConfig:
     body weight (None: no cap). Unbounded, a running policy learned to hover: in synthesis it
     had no foot on the floor in 72 % of its frames (the data's runs: ~30 %), held up by 432 N
     of residual force (two thirds of its weight). The regularizer still sees the whole action."""
+    residual_max_push: float | None = None
+    """Implicit mode: the residual force's horizontal part is cut to at most this fraction of
+    body weight in magnitude (None: no cap). With the lift capped, a run's residual force is
+    mostly horizontal (35_17's 10-minute policy: 126 N of its 146 N mean, more across the way
+    it runs than along it): it steers and balances where the feet should. The regularizer
+    still sees the whole action."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"
@@ -276,5 +289,10 @@ class EnvConfig:
                 raise ConfigError("env.residual_max_lift caps the implicit root force: it needs env.residual_mode 'implicit'")
             if not self.residual_max_lift >= 0:
                 raise ConfigError(f"env.residual_max_lift is a fraction of body weight (>= 0), got {self.residual_max_lift!r}")
+        if self.residual_max_push is not None:
+            if self.residual_mode != "implicit":
+                raise ConfigError("env.residual_max_push caps the implicit root force: it needs env.residual_mode 'implicit'")
+            if not self.residual_max_push >= 0:
+                raise ConfigError(f"env.residual_max_push is a fraction of body weight (>= 0), got {self.residual_max_push!r}")
         if self.num_envs < 1 or self.num_threads < 1:
             raise ConfigError("env.num_envs and env.num_threads must be >= 1")

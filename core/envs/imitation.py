@@ -22,6 +22,7 @@ from ..rotations import quat_conj, quat_mul
 from . import rewards as R
 from .config import EnvConfig, RewardConfig
 from .feedback import root_feedback
+from .foot_height import FootBoxes, quat_z_row
 from .frames import heading_difference, heading_quat, inverse_rotate, rotate
 from .residual import ResidualForces
 
@@ -39,11 +40,12 @@ def tracking_obs(qpos, target, head):
     return np.concatenate([target[:, 7:] - qpos[:, 7:], target[:, 2:3], offset], axis=1)
 
 
-def tracking_arrays(ref, parents, heading_axis=None, feet=None):
+def tracking_arrays(ref, parents, heading_axis=None, feet=None, foot_boxes=None):
     """The per-frame arrays the imitation reward reads, from a Reference (a clip's, or a
     forecast segment's): dict of (T, ...); heading_axis as in core.envs.frames.heading_quat;
     feet: plan indices (F,) whose horizontal velocities the reward reads ("feet_vel_xy",
-    (T, F, 2) m/s), or None when its foot-velocity term is off."""
+    (T, F, 2) m/s), or None when its foot-velocity term is off; foot_boxes: (plan indices
+    (F,), FootBoxes) whose heights above the floor it reads ("feet_z", (T, F) m), or None."""
     head = heading_quat(ref.qpos[:, 3:7], heading_axis)
     arrays = {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
               "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
@@ -51,6 +53,9 @@ def tracking_arrays(ref, parents, heading_axis=None, feet=None):
               "body_pos": ref.body_pos}
     if feet is not None:
         arrays["feet_vel_xy"] = horizontal_velocities(ref.body_pos[:, feet], ref.fps)
+    if foot_boxes is not None:
+        idx, boxes = foot_boxes
+        arrays["feet_z"] = boxes.lowest_z(ref.body_pos[:, idx, 2], quat_z_row(ref.body_quat[:, idx]))
     return arrays
 
 
@@ -83,13 +88,18 @@ class ImitationEnv:
         self.feet = np.array([k for k, p in enumerate(humanoid.plan) if p.role == "foot"], dtype=int)
         self.velocity_feet = self.feet if self.reward_config.w_foot_vel > 0 and self.feet.size else None
         """The feet whose velocities the reward reads (tracking_arrays' feet), or None."""
+        self.height_feet = ((self.feet, FootBoxes(m, self.body_ids[self.feet]))
+                            if self.reward_config.w_foot_height > 0 and self.feet.size else None)
+        """The feet whose heights the reward reads and their boxes (tracking_arrays' foot_boxes), or None."""
         self.heading_axis = humanoid.heading_axis if cfg.heading_axis == "auto" else None
         """Root-frame axis whose yaw is the heading (core.envs.frames.heading_quat; None: x)."""
         weight_n = humanoid.mass_kg * 9.81
         max_lift = None if cfg.residual_max_lift is None else cfg.residual_max_lift * weight_n
+        max_push = None if cfg.residual_max_push is None else cfg.residual_max_push * weight_n
         self.residual = ResidualForces(cfg.residual_mode, cfg.residual_scale or weight_n, self._explicit_bodies(),
                                        cfg.contact_range_m, cfg.residual_unit_n, yaw_torque=cfg.implicit_yaw_torque,
-                                       heading_axis=self.heading_axis, max_lift_n=max_lift)
+                                       heading_axis=self.heading_axis, max_lift_n=max_lift,
+                                       max_push_n=max_push)
         self.act_dim = self.nh + self.residual.dim
         self.obs_dim = 1 + 4 + self.nh + 3 + 3 + self.nh + 1 + self._target_dim()
         self.frames = reference.frames if not cfg.max_episode_frames else min(reference.frames, cfg.max_episode_frames + 1)
@@ -129,7 +139,7 @@ class ImitationEnv:
 
     def _prepare_reference(self):
         ref = self.ref
-        self.ref_arrays = tracking_arrays(ref, self.parents, self.heading_axis, self.velocity_feet)
+        self.ref_arrays = tracking_arrays(ref, self.parents, self.heading_axis, self.velocity_feet, self.height_feet)
         if self.config.action_base == "fixed":
             lo, hi = ref.qpos[:, 7:].min(axis=0), ref.qpos[:, 7:].max(axis=0)
             self.fixed_base = (lo + hi) / 2
@@ -427,8 +437,13 @@ class ImitationEnv:
             feet = self.velocity_feet
             feet_vel = (s["xpos"][:, feet, :2] - before["xpos"][:, feet, :2]) * self.config.policy_fps
             terms["foot_vel"] = R.foot_velocity_term(feet_vel, ref["feet_vel_xy"], rc.k_foot_vel)
+        if self.height_feet is not None:
+            feet, boxes = self.height_feet
+            sim_z = boxes.lowest_z(s["xpos"][:, feet, 2], s["xmat"][:, feet, 2, :])
+            terms["foot_height"] = R.foot_height_term(sim_z, ref["feet_z"], rc.k_foot_height)
         weights = {"pose": rc.w_pose, "vel": rc.w_vel, "ee": rc.w_ee, "root": rc.w_root, "root_vel": rc.w_root_vel,
-                   "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading, "foot_vel": rc.w_foot_vel}
+                   "com": rc.w_com, "root_xy": rc.w_root_xy, "heading": rc.w_heading, "foot_vel": rc.w_foot_vel,
+                   "foot_height": rc.w_foot_height}
         imitation = R.combine(terms, weights)
         if self.config.residual_mode != "off":
             terms["residual"] = R.residual_term(self.residual.regularized(res_a), rc.k_residual)

@@ -19,12 +19,14 @@ class ResidualForces:
     """Turns the residual part of actions into MuJoCo applied forces, batched over N envs."""
 
     def __init__(self, mode, scale, body_ids, contact_range_m, unit_n=100.0, yaw_torque=True, heading_axis=None,
-                 max_lift_n=None):
+                 max_lift_n=None, max_push_n=None):
         """yaw_torque: implicit mode applies the torque about the vertical axis (else drops it);
         heading_axis: the root-frame axis of the heading frame the implicit wrench is in;
-        max_lift_n: implicit mode cuts the force's upward (world z) component to this (N; None: no cap)."""
+        max_lift_n: implicit mode cuts the force's upward (world z) component to this (N; None: no cap);
+        max_push_n: and its horizontal part's magnitude to this, its direction kept (N; None: no cap)."""
         self.mode, self.scale, self.unit = mode, float(scale), float(unit_n)
         self.max_lift = None if max_lift_n is None else float(max_lift_n)
+        self.max_push = None if max_push_n is None else float(max_push_n)
         self.heading_axis = heading_axis
         # Multiplies heading-frame torques: (1, 1, 0) drops the one about the vertical.
         self.torque_mask = np.array([1.0, 1.0, 1.0 if yaw_torque else 0.0])
@@ -47,6 +49,9 @@ class ResidualForces:
             force = rotate(head, self.scale * action[:, 0:3])
             if self.max_lift is not None:  # the heading frame's z is the world's: only the lift is cut
                 force[:, 2] = np.minimum(force[:, 2], self.max_lift)
+            if self.max_push is not None:
+                push = np.linalg.norm(force[:, :2], axis=1, keepdims=True)
+                force[:, :2] *= np.minimum(1.0, self.max_push / np.maximum(push, 1e-12))
             torque_world = rotate(head, self.scale * action[:, 3:6] * self.torque_mask)
             # A free joint's rotational DoFs take torque in the body's own frame.
             torque_local = inverse_rotate(root_quat, torque_world)

@@ -178,7 +178,7 @@ class DualEnv(ImitationEnv):
             seg_q = np.concatenate([self.datas[i].qpos[None].copy(), q], axis=0)
             seg_q[1:, 2] += self.lift
             arrays = tracking_arrays(reference_from_qpos(self.humanoid, seg_q, fps, self.scratch), self.parents,
-                                     self.heading_axis, self.velocity_feet)
+                                     self.heading_axis, self.velocity_feet, self.height_feet)
             for key, value in arrays.items():
                 pad = self.future + 1 - value.shape[0]  # a quickened segment: its last frame repeated
                 if pad:
