@@ -391,21 +391,40 @@ def test_foot_boxes_measure_a_foot_from_its_body_pose_as_the_geoms_lowest_point(
         FootBoxes(m, hand)
 
 
+def _posed(hum, qpos):
+    """MjData of the humanoid after kinematics at each of qpos (T, nq)."""
+    for q in qpos:
+        d = mujoco.MjData(hum.model)
+        d.qpos[:] = q
+        mujoco.mj_kinematics(hum.model, d)
+        yield d
+
+
 def test_foot_height_term_charges_a_foot_that_stays_low_where_the_reference_lifts_it(problem):
+    """The reference's feet are measured above its own floor (the lower foot's median height),
+    the humanoid's above the simulated one."""
+    from core.reference import lowest_geom_z
+
     hum, ref = problem
     rc = reward_config("ballet", w_foot_height=0.1)
     env = ImitationEnv(hum, ref, EnvConfig(num_envs=1, num_threads=1, init_noise=0.0), rc, seed=0)
     feet = env.feet
-    ref_z = env.ref_arrays["feet_z"]  # (T, 2) the dancer's feet over the floor
+    ref_z = env.ref_arrays["feet_z"]  # (T, 2) the dancer's feet over its own floor
     assert ref_z.shape == (ref.frames, 2)
+    world_z = np.array([[lowest_geom_z(hum.model, d, np.flatnonzero(hum.model.geom_bodyid == b))
+                         for b in hum.body_ids[feet]] for d in _posed(hum, ref.qpos)])
+    floor = np.median(world_z.min(axis=1))  # the lower foot's median: 11 mm into the floor (on the toes)
+    assert floor == pytest.approx(-0.011, abs=0.005)
+    np.testing.assert_allclose(ref_z, world_z - floor, atol=1e-9)
     frame = int(np.argmax(ref_z[:, 0]))  # the first foot at its highest
-    assert ref_z[frame, 0] > 0.1 and np.median(ref_z.min(axis=1)) == pytest.approx(0.0, abs=0.02)
+    assert ref_z[frame, 0] > 0.1
     env.reset(seed=0)
     env.reset_at(0, frame, noise=False)
     at_ref = env._gather()
+    at_ref["xpos"][:, :, 2] -= floor  # the humanoid in the reference's pose, on the reference's floor
     no_action = np.zeros((1, env.residual.dim))
     _, imitation_ref, terms_ref = env._reward(at_ref, no_action, at_ref)
-    assert terms_ref["foot_height"][0] == pytest.approx(1.0, abs=1e-6)  # the humanoid in the reference's pose
+    assert terms_ref["foot_height"][0] == pytest.approx(1.0, abs=1e-6)
     low = {**at_ref, "xpos": at_ref["xpos"].copy()}
     low["xpos"][:, feet[0], 2] -= 0.05  # that foot 5 cm lower than the dancer's
     _, imitation_low, terms_low = env._reward(low, no_action, at_ref)

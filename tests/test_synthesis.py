@@ -580,14 +580,16 @@ def test_a_dual_job_with_the_foot_terms_reads_its_forecasts_feet(dual_job):
     n = env.seg_len[0] + 1  # a quickened segment is padded after its last frame
     np.testing.assert_allclose(env.seg["feet_vel_xy"][0, :n],
                                horizontal_velocities(env.seg["body_pos"][0, :n][:, feet], env.config.policy_fps))
-    # and its feet heights those of its own poses, by the kinematics of its qpos
+    # and its feet heights those of its own poses (by the kinematics of its qpos) above its
+    # own floor, the median height of the lower foot over its frames
     model, data = env.model, mujoco.MjData(env.model)
-    foot_bodies = env.body_ids[feet]
-    for t in (0, n // 2, n - 1):
-        data.qpos[:] = env.seg["qpos"][0, t]
+    world_z = []
+    for q in env.seg["qpos"][0, :n]:
+        data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
-        expected = [lowest_geom_z(model, data, np.flatnonzero(model.geom_bodyid == b)) for b in foot_bodies]
-        np.testing.assert_allclose(env.seg["feet_z"][0, t], expected, atol=1e-9)
+        world_z.append([lowest_geom_z(model, data, np.flatnonzero(model.geom_bodyid == b)) for b in env.body_ids[feet]])
+    world_z = np.array(world_z)
+    np.testing.assert_allclose(env.seg["feet_z"][0, :n], world_z - np.median(world_z.min(axis=1)), atol=1e-9)
     _, _, _, info = env.step(np.zeros((2, env.act_dim)))
     for term in ("foot_vel", "foot_height"):
         assert np.all((info["terms"][term] > 0) & (info["terms"][term] <= 1))

@@ -45,7 +45,8 @@ def tracking_arrays(ref, parents, heading_axis=None, feet=None, foot_boxes=None)
     forecast segment's): dict of (T, ...); heading_axis as in core.envs.frames.heading_quat;
     feet: plan indices (F,) whose horizontal velocities the reward reads ("feet_vel_xy",
     (T, F, 2) m/s), or None when its foot-velocity term is off; foot_boxes: (plan indices
-    (F,), FootBoxes) whose heights above the floor it reads ("feet_z", (T, F) m), or None."""
+    (F,), FootBoxes) whose heights above the reference's own floor it reads ("feet_z", (T, F)
+    m: reference_feet_heights), or None."""
     head = heading_quat(ref.qpos[:, 3:7], heading_axis)
     arrays = {"qpos": ref.qpos, "qvel": ref.qvel, "local": R.local_quats(ref.body_quat, parents),
               "ee_rel": inverse_rotate(head[:, None], ref.ee_pos - ref.qpos[:, None, :3]),
@@ -55,8 +56,18 @@ def tracking_arrays(ref, parents, heading_axis=None, feet=None, foot_boxes=None)
         arrays["feet_vel_xy"] = horizontal_velocities(ref.body_pos[:, feet], ref.fps)
     if foot_boxes is not None:
         idx, boxes = foot_boxes
-        arrays["feet_z"] = boxes.lowest_z(ref.body_pos[:, idx, 2], quat_z_row(ref.body_quat[:, idx]))
+        arrays["feet_z"] = reference_feet_heights(boxes.lowest_z(ref.body_pos[:, idx, 2], quat_z_row(ref.body_quat[:, idx])))
     return arrays
+
+
+def reference_feet_heights(lowest_z):
+    """(T, F) the feet's lowest points above the reference's own floor, m, from their world
+    heights lowest_z (T, F): the floor is the median height of the lower foot, the gait
+    ruler's (core.synthesis.gait.stance). A CVAE forecast's feet sink 1-2 cm on average (the
+    bundled model's: its lower foot's median is 1.6 cm under z = 0), so its world heights
+    would ask a simulated foot to stay on the floor while the forecast's lifts off, and its
+    stance would be the longer by that; a clip's floor_shift has put its floor near z = 0."""
+    return lowest_z - float(np.median(lowest_z.min(axis=1)))
 
 
 def horizontal_velocities(body_pos, fps):

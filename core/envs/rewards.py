@@ -68,11 +68,11 @@ def foot_velocity_term(sim_vel, ref_vel, k):
 
 def foot_height_term(sim_z, ref_z, k):
     """mean_f exp(-k (z_sim_f - max(z_ref_f, 0))^2): each foot's lowest point above the floor
-    (N, F), m -> (N,). The feet's heights relative to the root (the end-effector term) are
-    right for a foot that shuffles a centimetre over the floor under a low root; this one
-    asks it to lift when the reference's does. A reference foot below the floor (a forecast
-    sinks up to a couple of centimetres) asks for one on it. One kernel per foot, averaged,
-    as foot_velocity_term."""
+    (N, F), m (the reference's above its own floor: core.envs.imitation.reference_feet_heights)
+    -> (N,). The feet's heights relative to the root (the end-effector term) are right for a
+    foot that shuffles a centimetre over the floor under a low root; this one asks it to lift
+    when the reference's does. A reference foot below its floor asks for one on it. One
+    kernel per foot, averaged, as foot_velocity_term."""
     return np.exp(-k * (sim_z - np.maximum(ref_z, 0.0)) ** 2).mean(axis=1)
 
 
