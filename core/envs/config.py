@@ -37,7 +37,11 @@ class RewardConfig:
     w_foot_height: float = 0.0
     """Weight of the feet's height above the floor term (not in the paper: the end-effector
     term sees the feet from the root, so a foot that shuffles low under a low root costs it
-    nothing; core.envs.rewards.foot_height_term)."""
+    nothing; core.envs.rewards.foot_height_term). Not a default. On the bundled synthesizer
+    (session 24: 0.2, warm-started from the shipped policy, 70 minutes beside a control arm,
+    seeds 0-4 x 600 s): skating 0.420 against the control's 0.433 m/s, right-foot stance 64.8
+    against 63.5 % (the shipped policy's 64.4: the term did not move it), 4 run-start falls of
+    40 against 6 (models/cmu_locomotion/README.md)."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0
@@ -208,7 +212,10 @@ class EnvConfig:
     body weight in magnitude (None: no cap). With the lift capped, a run's residual force is
     mostly horizontal (35_17's 10-minute policy: 126 N of its 146 N mean, more across the way
     it runs than along it): it steers and balances where the feet should. The regularizer
-    still sees the whole action."""
+    still sees the whole action. Not a default: 0.1 on 35_17 (session 24, 10 minutes, one core
+    per job, side by side, seed 1) played whole at 66 / 33 mm on 14.8 % of body weight against
+    65 / 27 mm on 24.4 %, but its feet slid (skating 0.58 against 0.34 m/s, the reference's
+    0.34; corner slip 0.22 against 0.05): the push moved from the residual force to the feet."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"
