@@ -41,7 +41,9 @@ class RewardConfig:
     (session 24: 0.2, warm-started from the shipped policy, 70 minutes beside a control arm,
     seeds 0-4 x 600 s): skating 0.420 against the control's 0.433 m/s, right-foot stance 64.8
     against 63.5 % (the shipped policy's 64.4: the term did not move it), 4 run-start falls of
-    40 against 6 (models/cmu_locomotion/README.md)."""
+    40 against 6 (models/cmu_locomotion/README.md). On 05_06 (10 minutes, one core per job, side
+    by side, seed 1): 67 / 41 mm, 13.6 % against 73 / 39 mm, 14.2 %, the left foot down in 19 % of
+    the frames against 46 (the dancer's 15), but skating 0.44 against 0.34 m/s (README, Quality)."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0
