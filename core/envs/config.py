@@ -293,15 +293,13 @@ class EnvConfig:
             raise ConfigError(f"env.heading_axis {self.heading_axis!r}: choose 'auto' or 'x'")
         if self.action_base not in ("reference", "fixed"):
             raise ConfigError(f"env.action_base {self.action_base!r}: choose 'reference' or 'fixed'")
-        if self.residual_max_lift is not None:
+        for cap in ("residual_max_lift", "residual_max_push"):
+            value = getattr(self, cap)
+            if value is None:
+                continue
             if self.residual_mode != "implicit":
-                raise ConfigError("env.residual_max_lift caps the implicit root force: it needs env.residual_mode 'implicit'")
-            if not self.residual_max_lift >= 0:
-                raise ConfigError(f"env.residual_max_lift is a fraction of body weight (>= 0), got {self.residual_max_lift!r}")
-        if self.residual_max_push is not None:
-            if self.residual_mode != "implicit":
-                raise ConfigError("env.residual_max_push caps the implicit root force: it needs env.residual_mode 'implicit'")
-            if not self.residual_max_push >= 0:
-                raise ConfigError(f"env.residual_max_push is a fraction of body weight (>= 0), got {self.residual_max_push!r}")
+                raise ConfigError(f"env.{cap} caps the implicit root force: it needs env.residual_mode 'implicit'")
+            if not value >= 0:
+                raise ConfigError(f"env.{cap} is a fraction of body weight (>= 0), got {value!r}")
         if self.num_envs < 1 or self.num_threads < 1:
             raise ConfigError("env.num_envs and env.num_threads must be >= 1")
