@@ -208,6 +208,12 @@ def clip_qpos(clip, humanoid):
     return qpos
 
 
+def box_bottom_z(centre_z, z_row, half):
+    """World z of a box's lowest corner: centre heights centre_z (...), the third rows of its
+    world rotations z_row (..., 3) (the world z of its local axes) and half-sizes half (..., 3)."""
+    return centre_z - np.sum(np.abs(z_row) * half, axis=-1)
+
+
 def lowest_geom_z(model, data, geoms=None):
     """Lowest world z of any body collision shape (capsules, spheres, boxes) after kinematics;
     geoms: only these geom ids."""
@@ -215,7 +221,7 @@ def lowest_geom_z(model, data, geoms=None):
     size, centre = model.geom_size[g], data.geom_xpos[g]
     zrow = data.geom_xmat[g][:, 6:9]  # third row of each rotation: world z of the local axes
     kind = model.geom_type[g]
-    box = centre[:, 2] - np.sum(np.abs(zrow) * size, axis=1)
+    box = box_bottom_z(centre[:, 2], zrow, size)
     capsule = centre[:, 2] - np.abs(zrow[:, 2]) * size[:, 1] - size[:, 0]
     sphere = centre[:, 2] - size[:, 0]
     low = np.where(kind == mujoco.mjtGeom.mjGEOM_BOX, box,

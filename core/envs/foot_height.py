@@ -1,10 +1,12 @@
 """How high each foot's box is above the floor, from its body's world pose alone: what the
 foot-height reward term compares between the simulation and the reference. The rule is
-core.reference.lowest_geom_z's for a box (its centre's height less its half-sizes along the
-world's z), on batched body poses instead of an MjData, so that a reference (body_pos,
-body_quat) and a batch of simulations (xpos, xmat) are measured alike."""
+core.reference.lowest_geom_z's for a box (box_bottom_z), on batched body poses instead of an
+MjData, so that a reference (body_pos, body_quat) and a batch of simulations (xpos, xmat) are
+measured alike."""
 import mujoco
 import numpy as np
+
+from ..reference import box_bottom_z
 
 
 def quat_z_row(q):
@@ -37,4 +39,4 @@ class FootBoxes:
         heights, body_z_row (..., F, 3) the third rows of their world rotations -> (..., F)."""
         centre = body_z + np.einsum("...fj,fj->...f", body_z_row, self.local_pos)
         box_z_row = np.einsum("...fj,fjk->...fk", body_z_row, self.local_rot)
-        return centre - np.sum(np.abs(box_z_row) * self.half, axis=-1)
+        return box_bottom_z(centre, box_z_row, self.half)
