@@ -9,8 +9,9 @@ The JSON config of a job (every key optional except `clip`; unknown keys are err
      "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0,
      "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null},   (core.sampling)
      "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25},   (core.mocap.repair)
-     "evaluation": {"interval_s": 30, "physics_refine": 2}}   (ImitationEvaluationConfig: the quality
+     "evaluation": {"interval_s": 30, "physics_refine": 2},   (ImitationEvaluationConfig: the quality
                                                                  measured while training, and how Bake plays)
+     "motion": "general" | "run"}   (MOTION_SETTINGS: settings for a kind of motion, under the job's own)
 """
 import dataclasses
 import functools
@@ -28,7 +29,7 @@ from .sampling import EnvShards, SamplerConfig
 from .sampling.config import RESUME_FREE, sampler_from_config
 
 TOP_KEYS = {"clip", "asf", "up_axis", "units", "fps", "humanoid", "env", "reward_preset", "reward",
-            "ppo_preset", "ppo", "budget", "seed", "sampler", "repair", "evaluation"}
+            "ppo_preset", "ppo", "budget", "seed", "sampler", "repair", "evaluation", "motion"}
 DEFAULT_BUDGET = {"minutes": 10.0}
 IMITATION_ENV_DEFAULTS = {"max_tracking_error_m": 0.3}
 """Imitation jobs end an episode 0.3 m off the clip (the success bound), so samples are spent
@@ -63,6 +64,21 @@ rate is 1e-4; it settles near 1.3e-4). Sessions 18-19, 10 minutes, one core per 
 side, 9 pairs (every bench clip on seed 0, 05_06 also on seed 1, 35_17 twice): 9 successes
 against 8 (05_06 seed 0 fell at frame 121 on 1e-4), mean world MPJPE 66 against 72 mm, residual
 force 16.8 against 18.4 % of body weight, lower on 7 of 9 (README, Quality: session 19)."""
+MOTION_SETTINGS = {"general": {}, "run": {"env": {"residual_max_push": 0.1}, "reward": {"w_foot_vel": 0.2}}}
+"""A job's `"motion"`: settings for a kind of motion, under the job's own (which win). A job
+folder's config.json spells out what they resolved to, so it does not keep the key.
+"run" (implicit mode only): the residual force's horizontal push cut to 0.1 of body weight
+(env.residual_max_push), so the feet move the body, and the feet's velocity term
+(reward.w_foot_vel 0.2), so they do it without sliding. Session 25, 10 minutes, one core per
+job, two at a time (world / root-relative MPJPE, residual force as % of body weight, skating
+with the reference's): 35_17 (a run), seed 2 side by side with the defaults: 62 / 36 mm,
+20.2 %, 0.32 (0.34) against 62 / 25, 29.0 %, 0.26; seed 1: 64 / 27, 15.3 %, 0.42 (the defaults
+in session 24: 65 / 27, 24.4 %, 0.34; the push cap alone: 66 / 33, 14.8 %, feet sliding at
+0.58). Not the default: on seed 0, beside this session's bench of the defaults, every other
+clip tracks worse for less force: the walks 02_01 24 / 10, 9.7 % against 23 / 9, 11.9 %, Bandai
+70 / 41, 11.5 % against 63 / 35, 12.6 %, the synthetic 59 / 26, 9.7 % against 32 / 18, 14.0 %;
+05_06 91 / 47, 11.6 % against 78 / 41, 16.2 %; 05_13 71 / 59, 9.4 % against 52 / 43, 14.2 %;
+90_05 63 / 30, 12.1 % against 39 / 22, 14.3 % (README, Quality: session 25)."""
 IMITATION_RESIDUAL_MAX = 0.45
 """New imitation jobs move their residual weight with their evaluations, from the preset's up
 to this (reward.w_residual_max, core.jobs.curriculum): up while the clip plays whole on more
@@ -221,6 +237,7 @@ def resolve(raw, base_dir=None, saved=False):
     env = raw.get("env") or {}
     if not isinstance(env, dict):
         raise ConfigError("'env' must be an object of settings")
+    env, reward = _with_motion(raw.get("motion", "general"), env, reward)
     new_env = {} if saved else {**NEW_JOB_ENV_DEFAULTS, **(NEW_IMITATION_ENV_DEFAULTS if _implicit(env) else {})}
     env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **new_env, **env}, "env")
     evaluation = from_dict(ImitationEvaluationConfig, {**({} if saved else IMITATION_EVALUATION_DEFAULTS),
@@ -240,6 +257,17 @@ def resolve(raw, base_dir=None, saved=False):
               evaluation=evaluation)
     check_has_evaluations(job.reward, job.evaluation)
     return job
+
+
+def _with_motion(motion, env, reward):
+    """(env, reward) settings dicts with MOTION_SETTINGS[motion] under them."""
+    if not isinstance(motion, str) or motion not in MOTION_SETTINGS:
+        raise ConfigError(f"motion: unknown kind of motion {motion!r}; choose one of {', '.join(MOTION_SETTINGS)}")
+    extra = MOTION_SETTINGS[motion]
+    if extra and not _implicit(env):
+        raise ConfigError(f"motion {motion!r} caps the implicit residual force: it needs env.residual_mode "
+                          f"'implicit', not {env.get('residual_mode')!r}")
+    return {**extra.get("env", {}), **env}, {**extra.get("reward", {}), **reward}
 
 
 def _implicit(env):

@@ -132,6 +132,9 @@ def parser():
     s.add_argument("--mode", choices=("implicit", "explicit", "off"), default="implicit")
     s.add_argument("--explicit-bodies", default="")
     s.add_argument("--preset", choices=("fast", "paper"), default="fast")
+    s.add_argument("--motion", choices=("general", "run"), default="general",
+                   help="the kind of motion: run caps the residual force's push and keeps the feet from sliding "
+                        "(core/training.py MOTION_SETTINGS)")
     s.add_argument("--armature", default="", help="armature object (default: the last imported, else the active)")
     s.add_argument("--action", default="", help="action to train on (default: the armature's)")
     s.add_argument("--frames", default="", help="START-END scene frames (default: the action's keys)")
@@ -400,7 +403,7 @@ def run_command(session, args):
                                       explicit_bodies=[b for b in args.explicit_bodies.split(",") if b],
                                       preset=args.preset, minutes=args.minutes, iterations=args.iterations or None,
                                       seed=args.seed, overrides=_train_overrides(args), python=python,
-                                      job_dir=args.job_dir or None, from_file=args.from_file)
+                                      job_dir=args.job_dir or None, from_file=args.from_file, motion=args.motion)
             except (ValueError, RuntimeError, OSError) as err:
                 raise BatchError(str(err)) from None
             session.armature = obj

@@ -28,6 +28,12 @@ MODES = (
     ("explicit", "RFC-Explicit", "Residual forces at contact points on chosen bodies"),
     ("off", "Off", "No residual forces (the DeepMimic baseline)"),
 )
+MOTION_KINDS = (
+    ("general", "General", "Any motion: dance, kicks, acrobatics (the defaults)"),
+    ("run", "Running", "Runs: the residual force pushes the body at most a tenth of its weight forward or "
+     "sideways and the feet are kept from sliding, so a run leans on a third less of it (walks, dance and kicks "
+     "track worse this way)"),
+)
 PRESETS = (
     ("fast", "Fast", "Small batches and nets for a budget of minutes on a few cores"),
     ("paper", "Paper", "The paper's PPO settings (50,000 samples per iteration; days of training)"),
@@ -90,6 +96,7 @@ class RFCSettings(bpy.types.PropertyGroup):
     explicit_bodies: StringProperty(name="Bodies", default="",
                                     description="Comma-separated bone names that get explicit forces "
                                                 "(empty: the pelvis and both feet)")
+    motion_kind: EnumProperty(name="Motion Kind", items=MOTION_KINDS, default="general")
     preset: EnumProperty(name="Quality", items=PRESETS, default="fast")
     minutes: FloatProperty(update=_finite, name="Budget (min)", default=10.0, min=0.1, max=MAX_MINUTES, soft_max=600.0,
                            description="Minutes of training (across resumes)")

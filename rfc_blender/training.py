@@ -159,7 +159,7 @@ def ensure_polling():
 
 def start(context, obj, action=None, frame_start=None, frame_end=None, mode="implicit", explicit_bodies=(),
           preset="fast", minutes=10.0, iterations=None, seed=0, overrides=None, python=None, job_dir=None,
-          from_file=False):
+          from_file=False, motion="general"):
     """Export obj/action/frames into a new job, start the worker; returns the JobInfo at once.
 
     Raises RuntimeError (no interpreter) or ValueError (bad armature or range); nothing is
@@ -198,7 +198,8 @@ def start(context, obj, action=None, frame_start=None, frame_end=None, mode="imp
                 "scene_fps": scene_fps, "key_fps": float(obj.get(FPS_PROP, scene_fps)) if source else scene_fps, "blend": bpy.data.filepath,
                 "python": python, "motion": "file" if source else "armature"}
         config = jobs.job_config(clip_file, mode=mode, explicit_bodies=explicit_bodies, preset=preset,
-                                 minutes=minutes, iterations=iterations, seed=seed, overrides=overrides)
+                                 minutes=minutes, iterations=iterations, seed=seed, overrides=overrides,
+                                 motion=motion)
         config.update(file_keys)
         config.setdefault("env", {}).setdefault("num_threads", prefs.get(context).threads)
         if prefs.sampler_section(context):

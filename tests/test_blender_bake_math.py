@@ -6,6 +6,7 @@ import sys
 import zlib
 
 import numpy as np
+import pytest
 
 from blender.runner import ROOT
 
@@ -104,3 +105,11 @@ def test_job_config_merges_overrides():
     assert cfg["env"] == {"residual_mode": "explicit", "explicit_bodies": ["a"], "num_envs": 2}
     assert cfg["budget"] == {"minutes": 3.0} and cfg["seed"] == 4
     assert jobs.job_config("m.npz", iterations=5)["budget"] == {"iterations": 5}
+
+
+def test_job_config_names_a_kind_of_motion_only_when_it_is_not_general():
+    assert "motion" not in jobs.job_config("m.npz")
+    assert jobs.job_config("m.npz", motion="run")["motion"] == "run"
+    for mode in ("explicit", "off"):
+        with pytest.raises(ValueError, match=f"needs RFC-Implicit, not '{mode}'"):
+            jobs.job_config("m.npz", mode=mode, motion="run")

@@ -4,6 +4,7 @@ import json
 import numpy as np
 import pytest
 
+from core.config_util import ConfigError
 from core.mocap.synthetic import write_walk_bvh
 from core.training import build_problem, make_env, read_config_file, resolve
 
@@ -94,6 +95,31 @@ def test_new_jobs_cap_the_residual_lift_on_stronger_legs_saved_and_explicit_ones
     assert old.env.residual_max_lift is None and old.humanoid.torque_scale == 1.0
     assert resolve({"clip": walk, "env": {"residual_mode": "explicit"}}).env.residual_max_lift is None
     assert resolve({"clip": walk, "env": {"residual_max_lift": None}}).env.residual_max_lift is None  # off by choice
+
+
+def test_a_run_job_caps_the_push_and_weighs_the_feet_under_its_own_settings(walk, tmp_path):
+    general = resolve({"clip": walk})
+    assert general.env.residual_max_push is None and general.reward.w_foot_vel == 0.0
+    job = resolve({"clip": walk, "motion": "run"})
+    assert job.env.residual_max_push == 0.1 and job.reward.w_foot_vel == 0.2
+    assert job.env.residual_max_lift == 0.2 and job.reward.w_residual_max == 0.45  # the other defaults stay
+    env = make_env(job, *build_problem(job)[1:], num_envs=1)
+    assert env.residual.max_push == pytest.approx(0.1 * env.humanoid.mass_kg * 9.81)
+    own = resolve({"clip": walk, "motion": "run", "env": {"residual_max_push": 0.15},
+                   "reward": {"w_foot_vel": 0.0}})
+    assert own.env.residual_max_push == 0.15 and own.reward.w_foot_vel == 0.0  # the job's own settings win
+    # the job folder spells the settings out; read back, the job is the same one
+    (tmp_path / "config.json").write_text(json.dumps(job.to_dict()))
+    saved = read_config_file(str(tmp_path / "config.json"))
+    assert saved.env.residual_max_push == 0.1 and saved.reward.w_foot_vel == 0.2
+    assert saved.identity() == job.identity()
+    with pytest.raises(ConfigError, match="motion: unknown kind of motion 'ballet'.*general, run"):
+        resolve({"clip": walk, "motion": "ballet"})
+    with pytest.raises(ConfigError, match="needs env.residual_mode 'implicit', not 'explicit'"):
+        resolve({"clip": walk, "motion": "run", "env": {"residual_mode": "explicit"}})
+    assert resolve({"clip": walk, "motion": "general", "env": {"residual_mode": "explicit"}}).env.residual_max_push is None
+    from rfc_blender import jobs  # the panel's and batch.py's config
+    assert resolve(jobs.job_config(walk, motion="run", iterations=1)).env.residual_max_push == 0.1
 
 
 def test_new_jobs_solve_contacts_with_pgs_saved_ones_keep_newton_and_a_users_solver_wins(walk, tmp_path):

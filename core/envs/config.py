@@ -33,7 +33,9 @@ class RewardConfig:
     default: 10 minutes, one core per job, seed 0, side by side with the ballet preset (world /
     root-relative mm, % of body weight, skating with the reference's own): 0.2 gave 05_06
     82 / 44, 13.2 %, 0.37 (0.20) against 78 / 43, 13.9 %, 0.36, and 35_17 70 / 30, 24.0 %, 0.31
-    (0.34) against 63 / 27, 24.6 %, 0.31: 05_06's sliding is not what it fixes."""
+    (0.34) against 63 / 27, 24.6 %, 0.31: 05_06's sliding is not what it fixes. With the
+    residual force's push capped (residual_max_push) it keeps the feet the cap leans on from
+    sliding: core.training.MOTION_SETTINGS "run"."""
     w_foot_height: float = 0.0
     """Weight of the feet's height above the floor term (not in the paper: the end-effector
     term sees the feet from the root, so a foot that shuffles low under a low root costs it
@@ -217,7 +219,9 @@ class EnvConfig:
     still sees the whole action. Not a default: 0.1 on 35_17 (session 24, 10 minutes, one core
     per job, side by side, seed 1) played whole at 66 / 33 mm on 14.8 % of body weight against
     65 / 27 mm on 24.4 %, but its feet slid (skating 0.58 against 0.34 m/s, the reference's
-    0.34; corner slip 0.22 against 0.05): the push moved from the residual force to the feet."""
+    0.34; corner slip 0.22 against 0.05): the push moved from the residual force to the feet.
+    With w_foot_vel 0.2 the feet stop sliding: a job's `"motion": "run"`
+    (core.training.MOTION_SETTINGS, the panel's Motion Kind "Running")."""
     contact_range_m: float = 0.3
     """Explicit mode: a contact point lies within this distance of its body's origin (per axis)."""
     action_base: str = "reference"

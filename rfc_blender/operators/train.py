@@ -39,6 +39,7 @@ class RFC_OT_train(bpy.types.Operator):
         s = context.scene.rfc
         obj = s.armature or context.object
         kwargs = dict(action=s.action, mode=s.mode, preset=s.preset, minutes=s.minutes,
+                      motion=s.motion_kind if s.mode == "implicit" else "general",
                       explicit_bodies=[b.strip() for b in s.explicit_bodies.split(",") if b.strip()],
                       iterations=self.iterations or None,
                       overrides=json.loads(self.overrides) if self.overrides else None)

@@ -70,6 +70,8 @@ class VIEW3D_PT_rfc_train(bpy.types.Panel):
         layout.prop(s, "mode")
         if s.mode == "explicit":
             layout.prop(s, "explicit_bodies")
+        if s.mode == "implicit":
+            layout.prop(s, "motion_kind")
         layout.prop(s, "preset")
         layout.prop(s, "minutes")
         layout.operator(RFC_OT_train.bl_idname, icon="PLAY")

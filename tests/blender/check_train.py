@@ -138,6 +138,14 @@ def main(workdir):
     except RuntimeError as err:
         out["bad_bodies"] = str(err)
     out["bad_bodies_left_nothing"] = len(os.listdir(prefs.jobs_root())) == before
+    # The panel's Motion Kind reaches the job config (a one-iteration job, stopped at once).
+    scene.rfc.mode, scene.rfc.motion_kind = "implicit", "run"
+    assert bpy.ops.rfc.train(iterations=1, overrides=json.dumps(TINY)) == {"FINISHED"}
+    with open(os.path.join(scene.rfc.active_job, jobs.JOB_CONFIG)) as f:
+        out["motion_kind_config"] = json.load(f).get("motion")
+    kind_job = training.JOBS[scene.rfc.active_job]
+    training.cancel(kind_job)
+    poll_until(training, kind_job, lambda i: i.state in (jobs.DONE, jobs.CANCELLED, jobs.FAILED), timeout=120)
     t0 = time.monotonic()
     jobs.evaluate(info.job_dir, common.TRAIN_PYTHON)  # waits for the background evaluation the poller started
     out["result_after_wait"] = not jobs.result_is_stale(info.job_dir)
