@@ -65,7 +65,7 @@ BPY_FREE_TESTS := tests/test_blender_rig_math.py tests/test_blender_crowd_math.p
 NO_TORCH_TESTS := tests/test_rotations.py tests/test_mocap_bvh.py tests/test_mocap_files.py \
   tests/test_mocap_malformed.py tests/test_mocap_resample.py tests/test_mocap_cross.py tests/test_humanoid.py \
   tests/test_reference.py tests/test_envs.py tests/test_kinematic_data.py tests/test_kinematic_poses.py tests/test_clipset.py \
-  tests/test_foot_roll.py tests/test_steering.py \
+  tests/test_foot_roll.py tests/test_steering.py tests/test_kinematic_mirror.py \
   $(BPY_FREE_TESTS)
 # Three tests in those files run torch (the `core` CLI imports it; an env test samples a policy):
 # they run on numpy 2 in test-numpy2, which has torch.

@@ -1,4 +1,6 @@
 """CVAE, ERD and acLSTM: tiny real training on Bandai clips, sampling, forecast shapes."""
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -85,3 +87,35 @@ def test_cvae_past_noise_only_in_training(data):
     torch.testing.assert_close(f_noisy, clean.forecast(past, 2, torch.Generator().manual_seed(1)))
     with pytest.raises(ConfigError, match="past_noise"):
         from_dict(KinematicJobConfig, tiny_job("cvae", cvae={**TINY_NETS["cvae"], "past_noise": -0.1}))
+
+
+def test_a_mirrored_dataset_trains_on_both_sides_of_every_clip(tmp_path, data):
+    """data.mirror: the training windows are each clip's and its mirror image's, the held-out
+    ones as they are; the normalizer is fit on both, so a mirrored past is as familiar as its
+    original. A skeleton whose rest pose is not symmetric (Bandai's) is refused, saying why
+    (and a job folder says it failed)."""
+    from conftest import mocap
+    from core.kinematic.dataset import DataConfig, DatasetError, Windows, split_clips
+    from core.kinematic.mirror import Mirror
+
+    paths = [str(mocap(f"cmu_locomotion/{n}.bvh")) for n in ("35_02", "35_03", "35_06")]
+    cmu = load_clips(paths)
+    raw = {"model": "cvae", "cvae": TINY_NETS["cvae"], "steps_per_iteration": 3,
+           "data": {"clips": paths, "stride": 3, "test_clips": ["35_06.bvh"], "mirror": True}}
+    job = from_dict(KinematicJobConfig, raw)
+    r = train_kinematic(job, Budget(iterations=2), tmp_path / "mirrored", data=cmu)
+    assert r.state == "done"
+    fc = load_forecaster(tmp_path / "mirrored")
+    train, test = split_clips(cmu.names, job.data)
+    assert [cmu.names[i] for i in test] == ["35_06.bvh"] and fc.meta["test_clips"] == ["35_06.bvh"]
+    plain = Windows.from_clips(cmu, train, 30, 60, stride=3)
+    assert fc.meta["train_windows"] == 2 * len(plain) and fc.meta["mirrored_windows"] == len(plain)
+    mirror = Mirror.of(cmu.humanoid, [cmu.feats[i] for i in train])
+    both = np.concatenate([cmu.feats[i] for i in train] + [mirror(cmu.feats[i]) for i in train])
+    np.testing.assert_allclose(fc.normalizer.mean, both.mean(axis=0), rtol=1e-4, atol=1e-5)
+    assert DataConfig().mirror is False  # a job saved before the setting resumes as it was made
+
+    with pytest.raises(DatasetError, match="data.mirror: cannot mirror .*not left-right symmetric"):
+        train_kinematic(from_dict(KinematicJobConfig, dict(tiny_job("cvae"), data={"clips": clip_paths(), "mirror": True})),
+                        Budget(iterations=1), tmp_path / "bandai", data=data)
+    assert json.loads((tmp_path / "bandai" / "status.json").read_text())["state"] == "failed"

@@ -72,6 +72,11 @@ class DataConfig:
     clips, episode starts and synthesis use the clips as they are. New `train-kinematic` jobs
     (and so the add-on's synthesizers) turn it on; off here so that a job saved before it
     resumes as it was made."""
+    mirror: bool = False
+    """Also train on every training clip's left-right mirror image (core.kinematic.mirror):
+    a model with no side to prefer, on twice the windows. Needs a humanoid whose bodies name
+    their sides (lFoot / rFoot, LeftFoot, Foot_L...) and are symmetric at rest. Held-out
+    clips, episode starts and synthesis use the clips as they are."""
 
 
 def expand_clips(patterns):
@@ -270,7 +275,8 @@ class Windows:
 
     frames (N_frames, D) float32: the clips' features back to back; starts (N,) index of a
     window's first frame in `frames`; clip (N,) index of its clip (in ClipData order);
-    offset (N,) its first frame within that clip.
+    offset (N,) its first frame within that clip (a mirrored window, `mirrored` (N,), has
+    the clip's index and offset of the window it is the mirror image of).
     """
 
     frames: np.ndarray
@@ -281,12 +287,16 @@ class Windows:
     skipped: list
     looped: dict = dataclasses.field(default_factory=dict)
     """{clip name: core.kinematic.loops.Seam} of the short clips extended by their cycle."""
+    mirrored: np.ndarray = None
+    """(N,) bool: the window is a clip's mirror image (None: no mirrored window)."""
 
     @classmethod
-    def from_clips(cls, data, clip_indices, past, future, stride=1, loop_short=False):
-        """loop_short: extend a clip shorter than past + future by its cycle (DataConfig.loop_short_clips)."""
+    def from_clips(cls, data, clip_indices, past, future, stride=1, loop_short=False, mirror=None):
+        """loop_short: extend a clip shorter than past + future by its cycle (DataConfig.loop_short_clips);
+        mirror: a core.kinematic.mirror.Mirror, to add each clip's mirror image (DataConfig.mirror)."""
         length = past + future
         chunks, starts, clips, offsets, skipped, looped, base = [], [], [], [], [], {}, 0
+        flipped = []
         for i in clip_indices:
             f = data.feats[i]
             if loop_short and f.shape[0] < length:
@@ -298,15 +308,18 @@ class Windows:
                 skipped.append(data.names[i])
                 continue
             off = np.arange(0, n, stride)
-            chunks.append(f)
-            starts.append(base + off)
-            offsets.append(off)
-            clips.append(np.full(len(off), i))
-            base += f.shape[0]
+            for image in (f,) if mirror is None else (f, mirror(f).astype(np.float32)):
+                chunks.append(image)
+                starts.append(base + off)
+                offsets.append(off)
+                clips.append(np.full(len(off), i))
+                flipped.append(np.full(len(off), image is not f))
+                base += f.shape[0]
         if not chunks:
             raise DatasetError(f"no clip is long enough for a {length}-frame window ({past} past + {future} future)")
         return cls(np.concatenate(chunks), np.concatenate(starts), np.concatenate(clips),
-                   np.concatenate(offsets), length, skipped, looped)
+                   np.concatenate(offsets), length, skipped, looped,
+                   None if mirror is None else np.concatenate(flipped))
 
     def __len__(self):
         return len(self.starts)

@@ -32,7 +32,7 @@ from ..jobs.files import CHECKPOINT, CHECKPOINT_META, atomic_write, write_json
 from ..jobs.progress import append_progress, clear_progress, truncate_progress
 from ..jobs.run import check_resumable
 from ..jobs.signals import StopFlag
-from .dataset import Normalizer, Windows, load_clips, split_clips
+from .dataset import DatasetError, Normalizer, Windows, load_clips, split_clips
 from .models import FORMAT, MODEL_FILE, MODEL_META, make_model
 
 TEST_BATCH = 256
@@ -87,8 +87,11 @@ def train_kinematic(job, budget, job_dir, resume=False, on_iteration=None, stop_
             d = job.data
             data = data or load_clips(d.clips, d.asf, d.fps, repair=d.repair, align=d.align_hinges)
             train_idx, test_idx = split_clips(data.names, d)
-            norm = Normalizer.fit(data.feats[i] for i in train_idx)
-            train_w = Windows.from_clips(data, train_idx, d.past, d.future, d.stride, loop_short=d.loop_short_clips)
+            mirror = training_mirror(data, train_idx) if d.mirror else None
+            train_feats = [data.feats[i] for i in train_idx]
+            norm = Normalizer.fit(train_feats + ([mirror(f) for f in train_feats] if mirror else []))
+            train_w = Windows.from_clips(data, train_idx, d.past, d.future, d.stride, loop_short=d.loop_short_clips,
+                                         mirror=mirror)
             train_w.frames = norm.encode(train_w.frames).astype(np.float32)
             test_batch = _test_batch(data, test_idx, d, norm)
             dim = data.layout.dim
@@ -97,7 +100,7 @@ def train_kinematic(job, budget, job_dir, resume=False, on_iteration=None, stop_
             info = {"dim": dim, "n_hinges": data.layout.n_hinges, "nq": data.layout.nq, "signature": data.signature,
                     "train_clips": [data.names[i] for i in train_idx], "test_clips": [data.names[i] for i in test_idx],
                     "test_paths": [str(data.paths[i]) for i in test_idx], "train_windows": len(train_w),
-                    "skipped_short": train_w.skipped,
+                    "skipped_short": train_w.skipped, "mirrored_windows": int(train_w.mirrored.sum()) if mirror else 0,
                     "looped_short": {n: seam.to_dict() for n, seam in train_w.looped.items()},
                     "humanoid": data.humanoid.summary()["preset"]}
             if saved is not None:
@@ -174,6 +177,17 @@ def train_kinematic(job, budget, job_dir, resume=False, on_iteration=None, stop_
         except BaseException as e:
             st.write_status(job_dir, st.FAILED, error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
             raise
+
+
+def training_mirror(data, train_idx):
+    """The core.kinematic.mirror.Mirror of a dataset's humanoid (DataConfig.mirror), from its
+    training clips; DatasetError when the humanoid has no symmetry to mirror."""
+    from .mirror import Mirror, MirrorError
+
+    try:
+        return Mirror.of(data.humanoid, [data.feats[i] for i in train_idx])
+    except MirrorError as e:
+        raise DatasetError(f"data.mirror: cannot mirror the clips of {data.names[0]}'s skeleton: {e}") from None
 
 
 def _test_batch(data, test_idx, d, norm):
