@@ -1,17 +1,18 @@
 """Left-right mirror images of pose features: the same motion with the sides swapped.
 
-    mirror = Mirror.of(humanoid, feats_of_some_clips)   # DatasetError if it has no two sides
-    mirrored = mirror(feats)                            # (..., D) -> (..., D); mirror(mirror(f)) == f
+    mirror = Mirror.of(humanoid, feats_of_some_clips)   # MirrorError if it has no two sides
+    mirrored = mirror(feats)                            # (..., F, D) -> (..., F, D); mirror(mirror(f)) == f
 
 What for (DataConfig.mirror): a kinematic policy learns the gait of the few takes it is
 given, limp and all. The bundled CMU set's CVAE, continuing its own forecasts with no physics
-(16 walkers x 40 segments, seed 0), stood on its right foot 60 % of the time and on its left
-52 %, where the training walks stand 52 / 56: the takes of subject 35 lean on one side, and
-the model learned it. Training on each clip and its mirror image gives a model with no side
-to prefer (and twice the windows, for a model that overfits). Mirroring at synthesis time
-instead (a mirrored past forecast, the forecast mirrored back) does not work with a model
-that never saw a mirrored take: from mirrored pasts that CVAE walked at 0.67 m/s turning
-0.3 rad/s (session 26).
+(14 walkers x 40 segments, seed 0), stood on its right foot 60 % of the time and on its left
+52 %, where its long training walks stand 52 / 56: the takes of subject 35 lean on one side,
+and the model learned it. Training on each clip and its mirror image gives a model with no
+side to prefer (and twice the windows, for a model that overfits). Mirroring at synthesis
+time instead (a mirrored past forecast, the forecast mirrored back) does not work with a
+model that never saw a mirrored take: from mirrored pasts that CVAE walked at 0.67 m/s
+turning 0.3 rad/s. With the bundled control policy a mirrored CVAE met the stance target
+but lost run starts (session 26, models/cmu_locomotion/README.md): not shipped.
 
 The mirror is a reflection through the character's sagittal plane. In the humanoid's rest
 frame (every body frame is world-aligned at rest, core.humanoid.plan) it is M = I - 2 s s^T,
