@@ -56,15 +56,22 @@ class Humanoid:
         The up direction is the root-to-head vector in the rest pose (all angles zero). The
         yaw of an axis near the vertical is ill-conditioned: a few degrees of sway swing it by
         tens of degrees (env.heading_axis 'auto' uses this axis; 'x' is the default)."""
+        rest = self.rest_positions
+        top = [i for i, p in enumerate(self.plan) if p.role in ("head", "neck")]
+        tip = top[0] if top else int(np.argmax(rest[:, 2]))
+        up_axis = int(np.argmax(np.abs(rest[tip])))
+        return np.eye(3)[1 if up_axis == 0 else 0]
+
+    @property
+    def rest_positions(self):
+        """(bodies, 3) each plan body's position in the rest pose (qpos0: all hinge angles
+        zero) relative to the root, in the root's frame, metres (the builder's root stands
+        unrotated at rest, so this frame is the world's)."""
         data = mujoco.MjData(self.model)
         mujoco.mj_kinematics(self.model, data)
         ids = self.body_ids
-        top = [i for i, p in enumerate(self.plan) if p.role in ("head", "neck")]
-        tip = top[0] if top else int(np.argmax(data.xpos[ids, 2]))
         root_mat = data.xmat[ids[0]].reshape(3, 3)
-        up = root_mat.T @ (data.xpos[ids[tip]] - data.xpos[ids[0]])
-        up_axis = int(np.argmax(np.abs(up)))
-        return np.eye(3)[1 if up_axis == 0 else 0]
+        return (data.xpos[ids] - data.xpos[ids[0]]) @ root_mat
 
     @property
     def mass_kg(self):

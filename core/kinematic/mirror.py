@@ -86,14 +86,14 @@ class Mirror:
         import mujoco
 
         model = humanoid.model
-        bodies = [model.body(i).name for i in range(1, model.nbody)]
+        bodies = [p.name for p in humanoid.plan]
         pairs, left = {}, {}
         for b in bodies:
             pairs[b], left[b] = counterpart(b, bodies)
         sided = [b for b in bodies if pairs[b] != b]
         if not sided:
             raise MirrorError(f"no body of the humanoid names a side (left / right): {', '.join(bodies[:6])}...")
-        rest = {model.body(i).name: _rest_position(model, i) for i in range(1, model.nbody)}
+        rest = dict(zip(bodies, humanoid.rest_positions))
         side = sum(rest[b] - rest[pairs[b]] for b in sided if left[b])
         if np.linalg.norm(side) < 1e-6:
             raise MirrorError("the humanoid's left and right bodies lie on top of each other: no side axis")
@@ -144,17 +144,6 @@ class Mirror:
         mean = moved.mean(axis=-2, keepdims=True) if moved.ndim >= 2 else moved
         out[..., layout.hinges] = moved - 2 * np.pi * np.round((mean - self.centre) / (2 * np.pi))
         return out
-
-
-def _rest_position(model, body):
-    """Position (3,) of a body at rest relative to the root, in the rest frame (the builder's
-    bodies carry no rotation of their own, so their offsets add up)."""
-    pos = np.zeros(3)
-    while body > 0:
-        parent = int(model.body_parentid[body])
-        pos = pos + model.body_pos[body] if parent > 0 else pos  # the root's own offset is where it stands
-        body = parent
-    return pos
 
 
 def _local(feats, layout):
