@@ -13,6 +13,7 @@ trained by then.
 
 Run: .venv/bin/python bench/bench_quality.py [--minutes 10 | --samples N] [--marks 1 3 5 10]
      [--clips 05_06 05_13 90_05 02_01 bandai_walk 35_17 synthetic] [--seeds 0]
+     (more runs by name: --clips 35_21 35_25 38_03)
      [--set env.max_tracking_error_m=0.5 ...] [--label NAME] [--threads 2] [--parallel 1]
      [--out DIR] [--json]
 A/B: run two of these side by side, each --threads 1 (one core each), with and without a
@@ -46,11 +47,18 @@ CLIPS = {
     "35_17": ("cmu_locomotion/35_17.bvh", None),
     "synthetic": (None, None),
 }
+"""The issue's fixed set: what --clips runs by default."""
+MORE_CLIPS = {
+    "35_21": ("cmu_locomotion/35_21.bvh", None),  # runs of the same take set as 35_17
+    "35_25": ("cmu_locomotion/35_25.bvh", None),
+    "38_03": ("cmu_locomotion/38_03.bvh", None),
+}
+"""Clips run only when named (--clips 35_21 ...): more runs, to check a setting made on 35_17."""
 
 
 def clip_files(name, out):
     """(clip path, asf path or None) of a bench clip name."""
-    clip, asf = CLIPS[name]
+    clip, asf = {**CLIPS, **MORE_CLIPS}[name]
     if clip is None:
         return write_walk_bvh(os.path.join(out, "synthetic_walk.bvh"), frames=240), None
     root = default_mocap_dir()
@@ -136,7 +144,7 @@ def main():
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--samples", type=int, help="budget in samples instead (--marks then in millions of samples)")
     ap.add_argument("--marks", type=float, nargs="+", default=[1, 3, 5, 10])
-    ap.add_argument("--clips", nargs="+", default=list(CLIPS), choices=list(CLIPS))
+    ap.add_argument("--clips", nargs="+", default=list(CLIPS), choices=list(CLIPS) + list(MORE_CLIPS))
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--set", action="append", help="a job config setting, dotted: env.max_tracking_error_m=0.5")
     ap.add_argument("--variant", action="append", help="NAME=JSON settings of one variant (several: an A/B)")

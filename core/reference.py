@@ -185,10 +185,11 @@ def orientation_anchors(skel, plan):
 
 def clip_qpos(clip, humanoid):
     """(F, nq) qpos of the humanoid following the clip at the clip's own frame rate (no lift).
-    Feet the file turns over are rolled back first (core.mocap.foot_roll)."""
-    from .mocap.foot_roll import rollable_feet, rolled_transforms
+    Feet the file turns over are rolled back first, and levelled where the humanoid's plan
+    says (core.mocap.foot_roll)."""
+    from .mocap.foot_roll import levelled_feet, rollable_feet, rolled_transforms
 
-    rot, pos, _ = rolled_transforms(clip, rollable_feet(humanoid.plan))
+    rot, pos, _ = rolled_transforms(clip, rollable_feet(humanoid.plan), levelled_feet(humanoid.plan))
     model = humanoid.model
     qpos = np.zeros((clip.frames, model.nq))
     pelvis = humanoid.plan[0].joint

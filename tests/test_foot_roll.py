@@ -6,7 +6,8 @@ import numpy as np
 
 from core.humanoid import build
 from core.mocap import load
-from core.mocap.foot_roll import ROLL_FROM_DEG, foot_rolls, rollable_feet, rolled_transforms
+from core.mocap.foot_roll import (LEVEL_FULL_SIN, ROLL_FROM_DEG, foot_axis, foot_rolls, level_rolls, rollable_feet,
+                                  rolled_transforms)
 from core.mocap.synthetic import write_walk_bvh
 from core.reference import make_reference
 
@@ -69,3 +70,63 @@ def test_the_05_06_humanoid_stands_on_its_soles():
         if body.role == "foot":
             angles = np.degrees(np.abs(ref.qpos[:, hum.hinge_qpos[k]]))
             assert angles.max() < ROLL_FROM_DEG + 10, (body.name, angles.max(axis=0))
+
+
+def _sole_side_tilt_deg(hum, qpos):
+    """(F, feet) angle of each foot box's side axis from the horizontal, degrees: 0 where the
+    sole is level across (a foot rolled about its length tilts it)."""
+    import mujoco
+
+    m, d = hum.model, mujoco.MjData(hum.model)
+    boxes = [int(np.flatnonzero(m.geom_bodyid == m.body(p.name).id)[0]) for p in hum.plan if p.role == "foot"]
+    tilt = np.empty((len(qpos), len(boxes)))
+    for t, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        tilt[t] = [np.degrees(np.arcsin(min(1.0, abs(d.geom_xmat[g].reshape(3, 3)[2, 1])))) for g in boxes]
+    return tilt
+
+
+def test_levelled_feet_keep_their_soles_level_across_and_move_nothing_else():
+    """HumanoidConfig.level_feet on 05_06: the reference's foot boxes lie level across
+    (within a few degrees where the bone is off the vertical) where the file's roll tilted
+    the right one by tens of degrees; every body's position is the file's, and only the
+    feet's orientations change."""
+    from core.reference import clip_qpos
+
+    clip = _ballet().resample(30)
+    plain, level = build(clip), build(clip, level_feet=True)
+    assert [p.level_sole for p in level.plan if p.role == "foot"] == [True, True]
+    assert not any(p.level_sole for p in plain.plan)
+    q_plain, q_level = clip_qpos(clip, plain), clip_qpos(clip, level)
+    tilt_plain, tilt_level = _sole_side_tilt_deg(plain, q_plain), _sole_side_tilt_deg(level, q_level)
+    assert np.median(tilt_plain[:, 1]) > 30, np.median(tilt_plain, axis=0)  # the right foot, as the file rolls it
+    assert np.median(tilt_level, axis=0).max() < 5, np.median(tilt_level, axis=0)
+    assert np.percentile(tilt_level, 90, axis=0).max() < 15, np.percentile(tilt_level, 90, axis=0)
+    # the same bodies in the same places: the roll is about each foot's own bone
+    ref_plain, ref_level = make_reference(clip, plain), make_reference(clip, level)
+    np.testing.assert_allclose(ref_level.body_pos - ref_level.body_pos[:, :1], ref_plain.body_pos - ref_plain.body_pos[:, :1], atol=1e-9)
+    feet = [k for k, p in enumerate(level.plan) if p.role == "foot"]
+    others = [k for k in range(len(level.plan)) if k not in feet]
+    np.testing.assert_allclose(ref_level.body_quat[:, others], ref_plain.body_quat[:, others], atol=1e-9)
+    # levelling the levelled rotations again turns them by a fraction of a degree where the
+    # bone is off the vertical (they face the floor already; nearer it the roll is faded in,
+    # which moves the mean sole a little)
+    rot, pos, _ = rolled_transforms(clip, rollable_feet(level.plan), [level.plan[k].joint for k in feet])
+    for foot, roll in level_rolls(clip, [level.plan[k].joint for k in feet], rot, pos).items():
+        bone = rot[:, foot] @ foot_axis(clip.skeleton, foot)
+        off_vertical = np.sqrt(1 - np.minimum(bone[:, 2] ** 2, 1)) >= LEVEL_FULL_SIN
+        assert off_vertical.mean() > 0.5, off_vertical.mean()  # 05_06 points its feet down in the rest
+        turn = _turn_deg(np.broadcast_to(np.eye(3), roll.shape), roll)
+        assert turn[off_vertical].max() < 1.0, turn[off_vertical].max()
+
+
+def test_levelling_a_clean_walk_turns_its_feet_little(tmp_path):
+    """On a clean walk (the synthetic one, soles level by construction) levelling is almost
+    nothing: it only undoes what the file lost."""
+    clip = load(write_walk_bvh(str(tmp_path / "walk.bvh"), frames=60))
+    hum = build(clip, level_feet=True)
+    feet = rollable_feet(hum.plan)
+    rot, pos, _ = rolled_transforms(clip, feet)
+    for foot, roll in level_rolls(clip, feet, rot, pos).items():
+        assert _turn_deg(np.broadcast_to(np.eye(3), roll.shape), roll).max() < 3.0, clip.skeleton.joints[foot].name

@@ -45,6 +45,8 @@ class BodyPlan:
     """(k, 2) radians, or None."""
     members: list = field(default_factory=list)
     """Source joints whose geometry this body carries (its own joint first)."""
+    level_sole: bool = False
+    """A foot whose sole the reference keeps facing the floor (HumanoidConfig.level_feet)."""
 
 
 def _complete_frame(axes):
@@ -121,7 +123,8 @@ def make_plan(clip, config):
         body_of[j] = len(plans)
         plans.append(BodyPlan(name=joint.name, joint=j, parent=parent, pos=np.asarray(pos, float),
                               role=roles.get(j, "spine"), hinge_axes=np.asarray(axes).reshape(-1, 3),
-                              hinge_names=names, hinge_limits=limits, members=[j]))
+                              hinge_names=names, hinge_limits=limits, members=[j],
+                              level_sole=config.level_feet and roles.get(j) == "foot"))
     for j in range(len(skel.joints)):
         if j in body_of or j not in subtree(skel, pelvis):
             continue

@@ -51,6 +51,12 @@ def rollable_feet(plan):
     return [b.joint for b in plan if b.role == "foot" and len(b.hinge_names) >= 3]
 
 
+def levelled_feet(plan):
+    """Joint indices of the rollable feet of a humanoid plan whose soles are levelled
+    (BodyPlan.level_sole: HumanoidConfig.level_feet)."""
+    return [b.joint for b in plan if b.level_sole and b.joint in rollable_feet(plan)]
+
+
 def foot_rolls(clip, feet):
     """{foot joint: (F, 3, 3) rotation to apply after its local rotation} for each foot of
     `feet` (joint indices) that is turned over somewhere in `clip`; {} for a clean clip.
@@ -79,14 +85,61 @@ def foot_rolls(clip, feet):
     return out
 
 
-def rolled_transforms(clip, feet):
+LEVEL_FULL_SIN = 0.3
+"""The sole is levelled fully where the foot's bone is at least this far (sine of its angle)
+from the vertical; a bone pointing straight down has no roll to level, so the roll fades to
+nothing as the bone nears it."""
+
+
+LEVEL_STANCE_BAND_M = 0.03
+"""level_rolls: a foot stands where its joint is within this of the lowest it gets."""
+
+
+def level_rolls(clip, feet, rot, pos):
+    """{foot joint: (F, 3, 3) roll about its bone} for each foot of `feet` (joint indices)
+    that turns its sole to face the floor as squarely as the bone's direction allows, in
+    every frame; rot (F, J, 3, 3), pos (F, J, 3): the clip's world transforms (after rolling
+    turned-over feet back). The sole's normal is the foot's own: the mean, over the frames it
+    stands in (LEVEL_STANCE_BAND_M), of the way down square to its bone, so a file whose
+    roll holds still is left almost as it is and only a wandering roll is taken out.
+
+    Mocap solvers lose a foot's roll about its bone (the module's docstring): in CMU 05_06
+    the right foot's roll spreads 44 degrees (10th to 90th percentile) over the frames it
+    stands in, so the box built in one of them stood on its edge in the others. Levelled,
+    the reference's sole meets the floor flat wherever the foot does."""
+    skel = clip.skeleton
+    rest = skel.rest_positions()
+    down = np.array([0.0, 0.0, -1.0])
+    out = {}
+    for foot in feet:
+        axis = foot_axis(skel, foot, rest)
+        if axis is None:
+            continue
+        world_down = np.einsum("fji,j->fi", rot[:, foot], down)  # world down in the foot's frame
+        square = world_down - np.outer(world_down @ axis, axis)
+        standing = pos[:, foot, 2] <= pos[:, foot, 2].min() + LEVEL_STANCE_BAND_M
+        normal = square[standing].sum(axis=0)
+        if np.linalg.norm(normal) < 1e-6:
+            continue
+        normal /= np.linalg.norm(normal)
+        phi = np.arctan2(np.cross(normal, square) @ axis, square @ normal)
+        weight = np.clip(np.linalg.norm(square, axis=1) / LEVEL_FULL_SIN, 0.0, 1.0)
+        out[foot] = axis_angle_matrix(axis, weight * phi)
+    return out
+
+
+def rolled_transforms(clip, feet, level=()):
     """clip.global_transforms() with each turned-over foot of `feet` rolled back
-    (foot_rolls). Only the foot's own rotation changes: the roll is about its bone, so the
-    toe joint stays where it is, and the joints below keep the world rotations the file gives
-    them (the toes' direction is seen by the markers; their bend relative to the foot is
-    what was turned over with it). Returns (rot (F, J, 3, 3), pos (F, J, 3), {foot: roll})."""
+    (foot_rolls), and then each foot of `level` (joint indices, HumanoidConfig.level_feet)
+    rolled to face the floor (level_rolls). Only the foot's own rotation changes: the roll
+    is about its bone, so the toe joint stays where it is, and the joints below keep the
+    world rotations the file gives them (the toes' direction is seen by the markers; their
+    bend relative to the foot is what was turned over with it). Returns (rot (F, J, 3, 3),
+    pos (F, J, 3), {foot: roll} of the turned-over feet)."""
     rot, pos = clip.global_transforms()
     rolls = foot_rolls(clip, feet)
     for foot, roll in rolls.items():
+        rot[:, foot] = rot[:, foot] @ roll
+    for foot, roll in level_rolls(clip, level, rot, pos).items():
         rot[:, foot] = rot[:, foot] @ roll
     return rot, pos, rolls
