@@ -16,6 +16,11 @@ ramped in between so the repair starts smoothly); elsewhere, and in every clean 
 nothing changes. The repaired rotations are what the humanoid is built from and what its
 reference tracks (core.reference.clip_qpos, core.humanoid.builder.flat_foot_rotations);
 the ankle, the toes and everything below them stay where the file has them.
+
+A foot can also be levelled (HumanoidConfig.level_feet, off by default: level_rolls): rolled
+about its bone, in every frame, so its sole faces the floor about the roll it has where it
+stands. It takes out a roll that wanders (05_06's right foot); bench figures in README,
+"Quality", session 27.
 """
 import numpy as np
 
