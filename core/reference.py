@@ -187,9 +187,9 @@ def clip_qpos(clip, humanoid):
     """(F, nq) qpos of the humanoid following the clip at the clip's own frame rate (no lift).
     Feet the file turns over are rolled back first, and levelled where the humanoid's plan
     says (core.mocap.foot_roll)."""
-    from .mocap.foot_roll import levelled_feet, rollable_feet, rolled_transforms
+    from .mocap.foot_roll import plan_transforms
 
-    rot, pos, _ = rolled_transforms(clip, rollable_feet(humanoid.plan), levelled_feet(humanoid.plan))
+    rot, pos, _ = plan_transforms(clip, humanoid.plan)
     model = humanoid.model
     qpos = np.zeros((clip.frames, model.nq))
     pelvis = humanoid.plan[0].joint

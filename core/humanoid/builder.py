@@ -2,7 +2,6 @@
 import mujoco
 import numpy as np
 
-from ..mocap.foot_roll import levelled_feet, rollable_feet
 from .config import HumanoidConfig
 from .gains import gains
 from .geometry import capsules, foot_box
@@ -49,20 +48,20 @@ def standing_height(clip, samples=30):
     return max(clip.height_m(int(f)) for f in sample_frames(clip.frames, samples))
 
 
-def flat_foot_rotations(clip, feet=(), samples=60, level=()):
+def flat_foot_rotations(clip, plan, samples=60):
     """(joints, 3, 3) world rotation of each joint in the sampled frame where that joint is
     lowest: where a foot is flat on the floor (its ankle is highest at a toe-off), whatever the
     first frame shows. From the first frame, a CMU walk (35_01) starting at the left foot's
     toe-off got a left sole 15 cm deep and 9 cm long against the right's 7 cm and 18 cm, and
-    its data stood on the left foot 73 % of the time and on the right 19 %. The `feet` (joint
-    indices) are rolled back where the file turns them over (core.mocap.foot_roll), as the
-    reference is: else a sole is built on the top of the foot; the `level` ones are levelled
-    as the reference levels them (HumanoidConfig.level_feet)."""
+    its data stood on the left foot 73 % of the time and on the right 19 %. The plan's feet
+    are repaired as the reference's are (core.mocap.foot_roll.plan_transforms: rolled back
+    where the file turns them over, else a sole is built on the top of the foot; levelled
+    where HumanoidConfig.level_feet asks)."""
     from ..mocap.convert import sample_frames, subclip
-    from ..mocap.foot_roll import rolled_transforms
+    from ..mocap.foot_roll import plan_transforms
 
     frames = sample_frames(clip.frames, samples)
-    rot, pos, _ = rolled_transforms(subclip(clip, frames), list(feet), list(level))
+    rot, pos, _ = plan_transforms(subclip(clip, frames), plan)
     lowest = np.argmin(pos[..., 2], axis=0)
     return rot[lowest, np.arange(rot.shape[1])]
 
@@ -75,7 +74,7 @@ def build_spec(clip, config=None):
     rest = skel.rest_positions()
     from ..mocap.convert import subclip
     pos0 = subclip(clip, [0]).global_transforms()[1]
-    rot0 = flat_foot_rotations(clip, rollable_feet(plans), level=levelled_feet(plans))
+    rot0 = flat_foot_rotations(clip, plans)
     height = standing_height(clip)
 
     spec = mujoco.MjSpec()

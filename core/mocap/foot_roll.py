@@ -14,7 +14,8 @@ Where a foot is turned more than ROLL_FROM_DEG from its rest pose, it is rolled 
 length by the angle that brings it closest to the rest pose (fully from ROLL_FULL_DEG,
 ramped in between so the repair starts smoothly); elsewhere, and in every clean clip,
 nothing changes. The repaired rotations are what the humanoid is built from and what its
-reference tracks (core.reference.clip_qpos, core.humanoid.builder.flat_foot_rotations);
+reference tracks (plan_transforms, for core.reference.clip_qpos and
+core.humanoid.builder.flat_foot_rotations);
 the ankle, the toes and everything below them stay where the file has them.
 
 A foot can also be levelled (HumanoidConfig.level_feet, off by default: level_rolls): rolled
@@ -54,12 +55,6 @@ def rollable_feet(plan):
     paper's humanoid's): a foot with the file's two DoFs (CMU's rx, rz) could not hold the
     rolled-back rotation, so it keeps the file's."""
     return [b.joint for b in plan if b.role == "foot" and len(b.hinge_names) >= 3]
-
-
-def levelled_feet(plan):
-    """Joint indices of the rollable feet of a humanoid plan whose soles are levelled
-    (BodyPlan.level_sole: HumanoidConfig.level_feet)."""
-    return [b.joint for b in plan if b.level_sole and b.joint in rollable_feet(plan)]
 
 
 def foot_rolls(clip, feet):
@@ -112,6 +107,8 @@ def level_rolls(clip, feet, rot, pos):
     the right foot's roll spreads 44 degrees (10th to 90th percentile) over the frames it
     stands in, so the box built in one of them stood on its edge in the others. Levelled,
     the reference's sole meets the floor flat wherever the foot does."""
+    if not feet:
+        return {}
     skel = clip.skeleton
     rest = skel.rest_positions()
     down = np.array([0.0, 0.0, -1.0])
@@ -148,3 +145,11 @@ def rolled_transforms(clip, feet, level=()):
     for foot, roll in level_rolls(clip, level, rot, pos).items():
         rot[:, foot] = rot[:, foot] @ roll
     return rot, pos, rolls
+
+
+def plan_transforms(clip, plan):
+    """rolled_transforms with the feet a humanoid plan repairs: its rollable feet rolled back
+    where the file turns them over, and those it levels (BodyPlan.level_sole) levelled. What
+    the humanoid is built from and its reference tracks, so both see the same feet."""
+    rollable = rollable_feet(plan)
+    return rolled_transforms(clip, rollable, [b.joint for b in plan if b.level_sole and b.joint in rollable])
