@@ -6,9 +6,10 @@ import pytest
 import torch
 
 from core.config_util import ConfigError, from_dict, to_dict
-from core.ppo import PPOConfig, RunningNormalizer, gae, ppo_config
+from core.ppo import PPO, Collector, PPOConfig, RunningNormalizer, gae, ppo_config
 from core.ppo.losses import clipped_surrogate, value_loss
 from core.ppo.networks import GaussianPolicy
+from toy_env import TOY_PPO, PointMassEnv
 
 
 def gae_loop(rewards, values, dones, truncated, terminal_values, last_values, gamma, lam):
@@ -87,6 +88,36 @@ def test_clipped_surrogate_hand_computed():
     assert loss.item() == pytest.approx(-(1.2 - 0.8 + 2.2) / 3)
     assert info["clip_frac"] == pytest.approx(2 / 3)
     assert value_loss(torch.tensor([1.0, 3.0]), torch.tensor([0.0, 0.0])).item() == pytest.approx(5.0)
+
+
+def test_clipped_surrogate_weights_samples_collected_by_an_older_policy():
+    logp = torch.log(torch.tensor([1.5, 0.5, 1.1]))
+    adv = torch.tensor([1.0, -1.0, 2.0])
+    loss, _ = clipped_surrogate(logp, torch.zeros(3), adv, clip=0.2, behaviour_weights=torch.tensor([2.0, 1.0, 0.5]))
+    assert loss.item() == pytest.approx(-(2.0 * 1.2 - 0.8 + 0.5 * 2.2) / 3)
+
+
+def test_a_lagged_update_on_data_of_the_current_policy_is_the_plain_update():
+    """PPO.update(lagged=True) clips around the current policy and reweights by pi_current /
+    pi_behaviour: with data the current policy collected, that is the plain update (float
+    rounding apart); with an older policy's data it is not."""
+    env = PointMassEnv(seed=0)
+    config = ppo_config("fast", **TOY_PPO)
+    plain, lagged = (PPO(env.obs_dim, env.act_dim, config) for _ in range(2))
+    lagged.load_state_dict(plain.state_dict())
+    collector = Collector(env, plain)
+    collector.reset(seed=0)
+    rollout = collector.collect(plain.rollout_length(env.num_envs))
+    a, b = plain.update(rollout), lagged.update(rollout, lagged=True)
+    assert a["policy_loss"] == pytest.approx(b["policy_loss"], rel=1e-4, abs=1e-6)
+    for p, q in zip(plain.policy.parameters(), lagged.policy.parameters()):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
+    # Both now stand one update past the policy that collected `rollout`: the lagged update
+    # clips around where it stands, the plain one around the collector, and they part.
+    plain.update(rollout)
+    lagged.update(rollout, lagged=True)
+    assert any(not torch.allclose(p, q, rtol=1e-3, atol=1e-4)
+               for p, q in zip(plain.policy.parameters(), lagged.policy.parameters()))
 
 
 def test_policy_log_prob_matches_torch_normal_and_std_is_fixed():

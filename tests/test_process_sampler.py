@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from conftest import ROOT, mocap
@@ -38,6 +39,36 @@ def test_processes_train_the_toy_task_like_the_local_backend_and_resume_across(t
     assert numbers(tmp_path / "local") == numbers(tmp_path / "processes")
 
 
+def test_overlapped_collection_learns_alike_on_both_backends_lags_one_update_and_resumes(tmp_path):
+    shards = EnvShards(PointMassEnv, num_envs=16)
+    for backend in ("local", "processes"):
+        res = run_training(shards, CFG, Budget(iterations=3), tmp_path / backend,
+                           sampler=SamplerConfig(backend=backend, workers=2, overlap=True))
+        assert (res.state, res.samples) == ("done", 3 * 512)
+    assert numbers(tmp_path / "local") == numbers(tmp_path / "processes")  # bit for bit
+    run_training(shards, CFG, Budget(iterations=3), tmp_path / "plain", sampler=SamplerConfig(backend="local", workers=2))
+    lagged, plain = numbers(tmp_path / "local"), numbers(tmp_path / "plain")
+    assert lagged[0] == plain[0]  # the first batch comes from the policy it updates
+    # The second was collected while the first update ran, so by the first policy again.
+    assert lagged[1]["return"] != plain[1]["return"] and lagged[1]["policy_loss"] != plain[1]["policy_loss"]
+    res = run_training(shards, CFG, Budget(iterations=5), tmp_path / "processes", resume=True,
+                       sampler=SamplerConfig(backend="processes", workers=2, overlap=True))
+    assert (res.state, res.iteration, res.samples) == ("done", 5, 5 * 512)
+    assert [r["iteration"] for r in read_progress(tmp_path / "processes")] == [1, 2, 3, 4, 5]
+    # How a job learns may not change on a resume (its identity), where it runs may.
+    base = {"clip": "x.bvh", "env": {"num_threads": 2}}
+    assert resolve(dict(base, sampler={"overlap": True})).identity() != resolve(base).identity()
+    assert (resolve(dict(base, sampler={"overlap": True})).identity()
+            == resolve(dict(base, sampler={"overlap": True, "backend": "ray", "workers": 2})).identity())
+
+
+def test_overlapped_collection_still_learns_the_toy_task(tmp_path):
+    res = run_training(EnvShards(PointMassEnv, num_envs=16), CFG, Budget(iterations=35), tmp_path,
+                       sampler=SamplerConfig(backend="processes", workers=2, overlap=True))
+    returns = [r["return"] for r in read_progress(tmp_path)]
+    assert res.state == "done" and np.mean(returns[-5:]) > np.mean(returns[:3]) + 15.0, returns
+
+
 def test_processes_humanoid_iterations_match_local(tmp_path):
     humanoid_iterations_match(tmp_path, ("local", "processes"), seed=3)
 
@@ -48,6 +79,11 @@ def test_jobs_with_two_or_more_threads_default_to_one_worker_process_per_thread(
     assert resolve(dict(base, env={"num_threads": 1})).sampler == SamplerConfig()
     explicit = {"backend": "local", "workers": 1}
     assert resolve(dict(base, env={"num_threads": 2}, sampler=explicit)).sampler == SamplerConfig()
+    # A section that names neither the backend nor the workers keeps the worker per thread.
+    overlapped = resolve(dict(base, env={"num_threads": 2}, sampler={"overlap": True})).sampler
+    assert overlapped == SamplerConfig(backend="processes", workers=2, overlap=True)
+    with pytest.raises(ConfigError, match="sampler.overlap: expected true or false"):
+        resolve(dict(base, sampler={"overlap": "yes"}))
 
 
 def test_a_dead_worker_process_is_replaced_and_the_iteration_completes(tmp_path):

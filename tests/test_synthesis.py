@@ -355,7 +355,7 @@ def test_synthesis_samples_the_policy_reproducibly_or_plays_its_mean(dual_job):
 
 def test_a_dual_job_keeps_its_best_policy_by_falls_and_synthesis_plays_it(dual_job, tmp_path):
     """Evaluated after its first and last iteration (evals.jsonl: falls, gait figures); best.pt
-    is the one with the fewest falls (then the least residual force), and synthesis loads it."""
+    is the one with the fewest falls (then the least residual force and skating), and synthesis loads it."""
     from core.jobs import load_policy, policy_file
     from core.jobs.evals import read_evals
     from core.synthesis.gait_eval import gait_quality_key
@@ -365,7 +365,8 @@ def test_a_dual_job_keeps_its_best_policy_by_falls_and_synthesis_plays_it(dual_j
     assert [r["iteration"] for r in records] == [1, 2]
     for r in records:
         assert r["seconds"] == pytest.approx(TINY_EVAL_SECONDS, abs=0.05) and r["falls"] >= 0
-        assert {"speed_m_s", "stance_left_pct", "residual_force_mean_n"} <= set(r)
+        assert {"speed_m_s", "stance_left_pct", "residual_force_mean_n", "residual_force_body_weight_ratio",
+                "foot_skating_m_s"} <= set(r)
     best = max(records, key=gait_quality_key)
     assert [r for r in records if r["best"]][-1] == best
     assert json.loads((dual_job / "best.json").read_text())["iteration"] == best["iteration"]
@@ -373,11 +374,15 @@ def test_a_dual_job_keeps_its_best_policy_by_falls_and_synthesis_plays_it(dual_j
     shipped = load_policy(dual_job / "best.pt").policy.state_dict()
     played = load_synthesizer(dual_job).policy.policy.state_dict()
     assert all(torch.equal(shipped[k], played[k]) for k in shipped)
-    # fewer falls beat less force; equal falls: less force wins
-    assert gait_quality_key({"falls": 1, "residual_force_mean_n": 900}) > gait_quality_key(
-        {"falls": 2, "residual_force_mean_n": 10})
-    assert gait_quality_key({"falls": 2, "residual_force_mean_n": 10}) > gait_quality_key(
-        {"falls": 2, "residual_force_mean_n": 11})
+    # fewer falls beat less force; equal falls: less force and less skating win, 0.01 m/s of
+    # skating against 0.5 % of body weight (session 23's two policies, in that order)
+    def rec(falls, force, skating):
+        return {"falls": falls, "residual_force_body_weight_ratio": force, "foot_skating_m_s": skating}
+    assert gait_quality_key(rec(1, 0.9, 1.0)) > gait_quality_key(rec(2, 0.1, 0.3))
+    assert gait_quality_key(rec(2, 0.10, 0.4)) > gait_quality_key(rec(2, 0.11, 0.4))
+    assert gait_quality_key(rec(0, 0.180, 0.419)) > gait_quality_key(rec(0, 0.177, 0.429))
+    assert gait_quality_key(rec(0, 0.180, 0.419)) < gait_quality_key(rec(0, 0.170, 0.429))
+    assert gait_quality_key(rec(0, 0.5, 0.9)) > gait_quality_key({"falls": 0, "residual_force_mean_n": 10})
 
 
 def test_a_steered_segment_is_the_nearest_of_its_draws_and_carries_its_z(dual_job):

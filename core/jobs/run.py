@@ -233,16 +233,29 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
             def succeeded():  # Budget.max_minutes: no evaluations, no overtime
                 return evals is None or evals.succeeded
 
+            overlap = sampler is not None and sampler.overlap
+            started_at = None  # the iteration whose policy the collection in flight was handed
+
+            def start_collection():
+                nonlocal started_at
+                sampling.start(ppo, T, controls=curriculum.controls() if curriculum else None)
+                started_at = iteration
+
             while not budget.reached(iteration, samples, elapsed, succeeded()) and not stop():
                 t0 = time.monotonic()
                 restarts_before = sampling.worker_restarts
-                rollout = sampling.collect(ppo, T, should_stop=stop,
-                                           controls=curriculum.controls() if curriculum else None)
+                if started_at is None:
+                    start_collection()
+                lagged = started_at < iteration
+                rollout = sampling.finish(ppo, should_stop=stop)
+                started_at = None
                 if rollout is None:
                     aborted = True
                     break
+                if overlap and not budget.reached(iteration + 1, samples + rollout.num_samples, elapsed, succeeded()):
+                    start_collection()  # the next iteration's data, collected while this one updates
                 t1 = time.monotonic()
-                losses = ppo.update(rollout, should_stop=stop)
+                losses = ppo.update(rollout, should_stop=stop, lagged=lagged)
                 if losses is None:
                     aborted = True
                     break

@@ -28,6 +28,11 @@ RATE_STEP = 1.5
 """Factor by which adapt_rate moves the learning rate per update."""
 RATE_FLOOR = 0.01
 """adapt_rate never goes below this share of the configured rate."""
+BEHAVIOUR_WEIGHT_MAX = 2.0
+"""Cap of a lagged sample's weight pi_old / pi_behaviour (PPO.update(lagged=True)): truncated
+importance sampling, as V-trace truncates its ratios, so a sample the older policy drew in
+the tail of a now narrower action distribution (the curriculum's exploration switch) cannot
+swamp its minibatch."""
 
 
 def adapt_rate(lr, approx_kl, target_kl, max_lr):
@@ -74,8 +79,16 @@ class PPO(Acting):
 
     # --- learning ---------------------------------------------------------------------------
 
-    def update(self, rollout, should_stop=None):
+    def update(self, rollout, should_stop=None, lagged=False):
         """One PPO update on a Rollout: GAE, then `epochs` passes of shuffled minibatches.
+
+        lagged: the rollout was collected by the policy of one update before this one (the
+        sampler collects the next iteration while the learner updates: SamplerConfig.overlap).
+        The ratios are then clipped around the current policy, the one this update starts
+        from, and each sample weighted by pi_current / pi_behaviour (capped at
+        BEHAVIOUR_WEIGHT_MAX), so the trust region and the KL the learning rate follows keep
+        their meaning (decoupled PPO, Hilton et al. 2021). The values and GAE stay the
+        collecting value net's.
 
         Returns means over all minibatches: policy_loss, value_loss, approx_kl, clip_frac, and
         policy_lr (the rate the next update uses: config.target_kl adapts it); or None when
@@ -89,6 +102,12 @@ class PPO(Acting):
         obs = torch.from_numpy(rollout.obs.reshape(n, self.obs_dim))
         actions = torch.from_numpy(rollout.actions.reshape(n, self.act_dim))
         old_logp = torch.from_numpy(rollout.logp.reshape(n)).float()
+        behaviour_weights = None
+        if lagged:
+            with torch.no_grad():
+                current_logp = self.policy.log_prob(obs, actions)
+            behaviour_weights = torch.exp(current_logp - old_logp).clamp(max=BEHAVIOUR_WEIGHT_MAX)
+            old_logp = current_logp
         adv = adv.reshape(n)
         if cfg.normalize_advantages and n > 1:
             adv = (adv - adv.mean()) / (adv.std() + 1e-8)
@@ -103,7 +122,8 @@ class PPO(Acting):
                     return None  # paper-size updates take ~10-60 s on 2 cores: stop promptly
                 idx = torch.from_numpy(idx)
                 logp = self.policy.log_prob(obs[idx], actions[idx])
-                pl, info = clipped_surrogate(logp, old_logp[idx], adv[idx], cfg.clip)
+                pl, info = clipped_surrogate(logp, old_logp[idx], adv[idx], cfg.clip,
+                                             None if behaviour_weights is None else behaviour_weights[idx])
                 self._step(self.opt_policy, self.policy, pl)
                 vl = value_loss(self.value_net(obs[idx]), ret[idx])
                 self._step(self.opt_value, self.value_net, vl)

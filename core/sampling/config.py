@@ -32,6 +32,12 @@ class SamplerConfig:
     max_worker_restarts: int = 3
     """A lost worker process or Ray actor is replaced and its shard re-sampled, at most this many times per
     iteration; then the iteration fails (status `failed`; --resume continues)."""
+    overlap: bool = False
+    """Collect each iteration while the learner updates on the one before: the workers never
+    wait for the update, and each update learns from data of the policy one update older
+    (core.ppo.trainer.PPO.update, lagged). The same learning on every backend (the local one
+    collects when the learner asks, with the weights it was handed earlier); faster where
+    the shards run outside the learner (processes, Ray)."""
 
     def __post_init__(self):
         if self.backend not in BACKENDS:
@@ -42,16 +48,21 @@ class SamplerConfig:
             raise ConfigError("sampler.cpus_per_worker must be >= 1")
         if self.max_worker_restarts < 0:
             raise ConfigError("sampler.max_worker_restarts must be >= 0")
+        if not isinstance(self.overlap, bool):
+            raise ConfigError(f"sampler.overlap: expected true or false, got {self.overlap!r}")
 
 
 def sampler_from_config(raw_sampler, env):
-    """The job's SamplerConfig: its `sampler` section, or when it has none, one worker process
-    per simulation thread (env.num_threads >= 2): faster than threads in one process, since the
-    per-step Python (observations, rewards, the policy) runs in parallel too (0.78 against 0.63
-    of raw mj_step at 32 envs on 2 cores, bench/bench_throughput.py). One thread: local."""
-    if not raw_sampler and env.num_threads >= 2 and env.num_envs >= env.num_threads:
-        raw_sampler = {"backend": "processes", "workers": env.num_threads}
-    return from_dict(SamplerConfig, raw_sampler or {}, "sampler")
+    """The job's SamplerConfig: its `sampler` section; where that names neither backend nor
+    workers (or there is none), one worker process per simulation thread (env.num_threads >= 2):
+    faster than threads in one process, since the per-step Python (observations, rewards, the
+    policy) runs in parallel too (0.78 against 0.63 of raw mj_step at 32 envs on 2 cores,
+    bench/bench_throughput.py). One thread: local."""
+    raw_sampler = {} if raw_sampler is None else raw_sampler
+    if (isinstance(raw_sampler, dict) and not {"backend", "workers"} & set(raw_sampler)
+            and env.num_threads >= 2 and env.num_envs >= env.num_threads):
+        raw_sampler = {**raw_sampler, "backend": "processes", "workers": env.num_threads}
+    return from_dict(SamplerConfig, raw_sampler, "sampler")
 
 
 RESUME_FREE = ("backend", "address", "cpus_per_worker", "max_worker_restarts")

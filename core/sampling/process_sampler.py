@@ -18,7 +18,7 @@ import signal
 import traceback
 
 from .sampler import Sampler
-from .worker import RolloutWorker
+from .worker import RolloutWorker, weights_as_arrays
 
 POLL_S = 0.2
 """How often a waiting learner checks its stop signal."""
@@ -104,10 +104,17 @@ class _Child:
             self.receive()
 
     def close(self):
-        try:
-            self.conn.send(("close", ()))
-        except OSError:
-            pass
+        if self.pending:
+            # An answer still owed (an overlapped job ends with a collection in flight, a
+            # cancelled one mid-iteration): nothing in it is wanted, and the shard's random
+            # streams are the learner's copy. A worker writing a rollout into the pipe would
+            # not read "close", and it ignores SIGTERM: kill it.
+            self.process.kill()
+        else:
+            try:
+                self.conn.send(("close", ()))
+            except OSError:
+                pass
         self.process.join(timeout=5)
         if self.process.is_alive():
             self.process.terminate()
@@ -152,10 +159,15 @@ class ProcessSampler(Sampler):
         child.call("reset", None)
         return child
 
-    def _sample(self, weights, T, should_stop):
+    def _send_sample(self, weights, T):
         self.restarts_this_iteration = 0
+        weights = weights_as_arrays(weights)
+        self._in_flight = (weights, T)
         for c in self.children:
             c.send("sample", weights, T)
+
+    def _receive_sample(self, should_stop):
+        (weights, T), self._in_flight = self._in_flight, None
         results = [None] * len(self.children)
         waiting = set(range(len(self.children)))
         while waiting:

@@ -43,13 +43,17 @@ class RaySampler(Sampler):
         self.actors[shard] = actor
         return actor
 
-    def _sample(self, weights, T, should_stop):
+    def _send_sample(self, weights, T):
+        self.restarts_this_iteration = 0
+        weights_ref = self.ray.put(weights)
+        pending = {self.actors[k].sample.remote(weights_ref, T): k for k in range(len(self.actors))}
+        self._in_flight = (weights_ref, T, pending)
+
+    def _receive_sample(self, should_stop):
         ray = self.ray
         from ray.exceptions import RayActorError
 
-        self.restarts_this_iteration = 0
-        weights_ref = ray.put(weights)
-        pending = {self.actors[k].sample.remote(weights_ref, T): k for k in range(len(self.actors))}
+        (weights_ref, T, pending), self._in_flight = self._in_flight, None
         results = [None] * len(self.actors)
         while pending:
             if should_stop is not None and should_stop():

@@ -4,6 +4,7 @@
     ppo = PPO(sampler.obs_dim, sampler.act_dim, ppo_config, log_std=sampler.log_std)
     sampler.reset(seed=ppo_config.seed)
     rollout = sampler.collect(ppo, T)    # all shards; observation statistics folded into ppo
+    sampler.start(ppo, T); ppo.update(...); rollout = sampler.finish(ppo)   # the same, overlapped
     state = sampler.state_dict(); sampler.load_state_dict(state); sampler.close()
 
 `LocalSampler` runs the shards one after the other in this process; `ProcessSampler`
@@ -11,6 +12,8 @@
 (ray_sampler.py) one Ray actor per shard. Both hand every shard the same weights and
 merge the same way, so they learn the same policy for the same seed and worker count.
 """
+import copy
+
 import numpy as np
 
 from ..ppo.normalizer import RunningNormalizer
@@ -52,7 +55,19 @@ class Sampler:
         The shards' new observation statistics are folded into ppo.normalizer in shard order.
         controls: env settings the learner moves (ImitationEnv.set_controls), or None.
         """
-        results = self._sample(learner_weights(ppo, controls), T, should_stop)
+        self.start(ppo, T, controls)
+        return self.finish(ppo, should_stop)
+
+    def start(self, ppo, T, controls=None):
+        """Hand every shard ppo's current weights and T steps to collect; on the processes and
+        Ray backends they start at once, so the learner may update meanwhile (the local one
+        collects in finish()). One collection is in flight at a time."""
+        self._send_sample(learner_weights(ppo, controls), T)
+
+    def finish(self, ppo, should_stop=None):
+        """The started collection -> one Rollout (None if should_stop() turned true; the
+        shards' answers are then dropped), its statistics folded into ppo.normalizer."""
+        results = self._receive_sample(should_stop)
         if results is None:
             return None
         rollouts = []
@@ -89,7 +104,13 @@ class LocalSampler(Sampler):
         for w in self.workers:
             w.reset(seed)
 
-    def _sample(self, weights, T, should_stop):
+    def _send_sample(self, weights, T):
+        # A copy: the state_dict's tensors are the learner's own, which an update in between
+        # (SamplerConfig.overlap) changes in place; the other backends pickle them at once.
+        self._in_flight = (copy.deepcopy(weights), T)
+
+    def _receive_sample(self, should_stop):
+        (weights, T), self._in_flight = self._in_flight, None
         results = []
         for w in self.workers:
             r = w.sample(weights, T, should_stop)

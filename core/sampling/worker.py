@@ -118,8 +118,8 @@ class RolloutWorker(Acting):
         Returns (Rollout, fresh normalizer state, worker state), or None if should_stop()
         turned true (the partial data is dropped).
         """
-        self.policy.load_state_dict(weights["policy"])
-        self.value_net.load_state_dict(weights["value"])
+        self.policy.load_state_dict(_as_tensors(weights["policy"]))
+        self.value_net.load_state_dict(_as_tensors(weights["value"]))
         self.normalizer.load_state_dict(weights["normalizer"])
         if weights.get("env") and hasattr(self.env, "set_controls"):
             self.env.set_controls(**weights["env"])
@@ -151,6 +151,20 @@ def learner_weights(ppo, controls=None):
     the env settings the learner moves (`controls`: ImitationEnv.set_controls' arguments)."""
     return {"policy": ppo.policy.state_dict(), "value": ppo.value_net.state_dict(),
             "normalizer": ppo.normalizer.state_dict(), "env": dict(controls or {})}
+
+
+def weights_as_arrays(weights):
+    """learner_weights() with the networks' tensors as numpy copies. Over a multiprocessing
+    pipe a tensor travels as a handle to shared memory (torch registers that reduction), so
+    the worker would read the learner's parameters as they are *now*, and an overlapped
+    update (SamplerConfig.overlap) changes them while the worker collects."""
+    return {**weights, **{k: {name: t.detach().numpy().copy() for name, t in weights[k].items()}
+                          for k in ("policy", "value")}}
+
+
+def _as_tensors(state):
+    """A state_dict of tensors or numpy arrays (weights_as_arrays) -> tensors."""
+    return {name: torch.as_tensor(v) for name, v in state.items()}
 
 
 def merge_rollouts(rollouts):

@@ -6,7 +6,7 @@
 
 An imitation job keeps the policy that tracks its clip best (core.jobs.evals); a motion
 synthesizer has no clip to track, so its best policy is the one whose synthesis falls least
-(then: the one leaning least on residual force). PPO does not improve a synthesizer
+(then: the one leaning least on residual force and skating least, gait_quality_key). PPO does not improve a synthesizer
 monotonically: the bundled model's control policy fell 81 times over seeds 5-9 x 600 s at
 5.75 M samples and 132 times at 7.77 M (session 9), so the job keeps best.pt, and synthesis
 plays it (core.synthesis.synthesize.load_synthesizer, through core.jobs.policy_file).
@@ -23,6 +23,7 @@ set: seed 0 starts from a walk, seed 1 from a run), so its best policy and its r
 curriculum (reward.w_residual_max, core.jobs.curriculum) see the runs' residual force too.
 """
 import dataclasses
+import math
 
 from ..config_util import ConfigError
 from ..training import EvaluationConfig
@@ -101,9 +102,20 @@ def pooled_figures(figures, seeds):
     return pooled
 
 
+SKATING_PCT_PER_M_S = 50.0
+"""Percent of body weight in residual force that one m/s of foot skating costs in
+gait_quality_key: 0.01 m/s less skating is worth 0.5 % more force. Session 23 kept, by hand,
+the bundled model's policy that skated 0.01 m/s less for 0.3 % more force (and walked
+straighter): its own key, blind to skating, had kept the other."""
+
+
 def gait_quality_key(metrics):
-    """Sort key of a dual job's evaluation (larger is better): fewer falls, then less residual force."""
-    return (-int(metrics["falls"]), -float(metrics["residual_force_mean_n"]))
+    """Sort key of a dual job's evaluation (larger is better): fewer falls, then the lower
+    cost, residual force in percent of body weight + SKATING_PCT_PER_M_S x foot skating (m/s).
+    A record without those figures (written before they were measured) costs infinitely."""
+    force, skating = metrics.get("residual_force_body_weight_ratio"), metrics.get("foot_skating_m_s")
+    cost = math.inf if force is None or skating is None else 100.0 * float(force) + SKATING_PCT_PER_M_S * float(skating)
+    return (-int(metrics["falls"]), -cost)
 
 
 def gait_evaluator(job, problem, config):
