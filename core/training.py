@@ -7,7 +7,8 @@ The JSON config of a job (every key optional except `clip`; unknown keys are err
      "reward_preset": "ballet" | "ballet-paper" | "acrobatics", "reward": {RewardConfig overrides},
      "ppo_preset": "fast", "ppo": {PPOConfig overrides},
      "budget": {"samples": N, "minutes": M, "iterations": I}, "seed": 0,
-     "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null},   (core.sampling)
+     "sampler": {"backend": "local" | "processes" | "ray", "workers": 1, "address": null,
+                 "overlap": true},   (core.sampling; overlap: collect while the update runs)
      "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25},   (core.mocap.repair)
      "evaluation": {"interval_s": 30, "physics_refine": 2},   (ImitationEvaluationConfig: the quality
                                                                  measured while training, and how Bake plays)
@@ -252,7 +253,7 @@ def resolve(raw, base_dir=None, saved=False):
                                                evaluation, saved),
               ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
               budget=from_dict(Budget, raw.get("budget") or DEFAULT_BUDGET, "budget"), seed=seed,
-              sampler=sampler_from_config(raw.get("sampler"), env),
+              sampler=sampler_from_config(raw.get("sampler"), env, saved),
               repair=from_dict(RepairConfig, raw.get("repair") or {}, "repair"),
               evaluation=evaluation)
     check_has_evaluations(job.reward, job.evaluation)

@@ -75,13 +75,18 @@ def test_processes_humanoid_iterations_match_local(tmp_path):
 
 def test_jobs_with_two_or_more_threads_default_to_one_worker_process_per_thread():
     base = {"clip": str(mocap("cmu/amc/05_06.amc")), "asf": str(mocap("cmu/asf/08.asf"))}
-    assert resolve(dict(base, env={"num_threads": 2})).sampler == SamplerConfig(backend="processes", workers=2)
-    assert resolve(dict(base, env={"num_threads": 1})).sampler == SamplerConfig()
+    # New jobs overlap collection and updates (NEW_JOB_OVERLAP) on every backend.
+    assert resolve(dict(base, env={"num_threads": 2})).sampler == SamplerConfig(backend="processes", workers=2,
+                                                                                overlap=True)
+    assert resolve(dict(base, env={"num_threads": 1})).sampler == SamplerConfig(overlap=True)
     explicit = {"backend": "local", "workers": 1}
-    assert resolve(dict(base, env={"num_threads": 2}, sampler=explicit)).sampler == SamplerConfig()
+    assert resolve(dict(base, env={"num_threads": 2}, sampler=explicit)).sampler == SamplerConfig(overlap=True)
     # A section that names neither the backend nor the workers keeps the worker per thread.
-    overlapped = resolve(dict(base, env={"num_threads": 2}, sampler={"overlap": True})).sampler
-    assert overlapped == SamplerConfig(backend="processes", workers=2, overlap=True)
+    plain = resolve(dict(base, env={"num_threads": 2}, sampler={"overlap": False})).sampler
+    assert plain == SamplerConfig(backend="processes", workers=2, overlap=False)
+    # A job folder's config.json from before the setting: it was not overlapped.
+    saved = {"backend": "processes", "workers": 2, "address": None, "cpus_per_worker": 1, "max_worker_restarts": 3}
+    assert resolve(dict(base, env={"num_threads": 2}, sampler=saved), saved=True).sampler.overlap is False
     with pytest.raises(ConfigError, match="sampler.overlap: expected true or false"):
         resolve(dict(base, sampler={"overlap": "yes"}))
 

@@ -125,7 +125,7 @@ def test_sampler_config_is_checked_and_where_it_runs_may_change_on_resume():
     one_thread = {"clip": "x.bvh", "env": {"num_threads": 1}}
     local = resolve(one_thread)
     ray = resolve(dict(one_thread, sampler={"backend": "ray", "address": "auto"}))
-    assert local.sampler == SamplerConfig() and local.identity() == ray.identity()
+    assert local.sampler == SamplerConfig(overlap=True) and local.identity() == ray.identity()
     assert local.identity() != resolve(dict(one_thread, sampler={"workers": 2})).identity()
     # Two threads, no section: two worker processes, the same shards as two workers anywhere.
     two = resolve({"clip": "x.bvh"})

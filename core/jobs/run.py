@@ -6,7 +6,10 @@
 Per iteration: collect samples_per_iter steps, PPO update, append a progress line, write
 the checkpoint (atomically), refresh status.json. Iterations are numbered from 1; the
 checkpoint records iteration, samples and training seconds, so a resumed job continues
-the same numbering and counts, with optimizer, normalizer and RNG state restored.
+the same numbering and counts, with optimizer, normalizer and RNG state restored. With
+`sampler.overlap` the next iteration's collection starts before the update (with the weights
+the update starts from) and runs while it does; the update then learns from data one update
+old (PPO.update(lagged=True)). A resume, or a session's first iteration, collects first.
 
 Stopping:
   - SIGTERM/SIGINT: the iteration in flight is abandoned at the next env step or

@@ -52,17 +52,32 @@ class SamplerConfig:
             raise ConfigError(f"sampler.overlap: expected true or false, got {self.overlap!r}")
 
 
-def sampler_from_config(raw_sampler, env):
+def sampler_from_config(raw_sampler, env, saved=False):
     """The job's SamplerConfig: its `sampler` section; where that names neither backend nor
     workers (or there is none), one worker process per simulation thread (env.num_threads >= 2):
     faster than threads in one process, since the per-step Python (observations, rewards, the
     policy) runs in parallel too (0.78 against 0.63 of raw mj_step at 32 envs on 2 cores,
-    bench/bench_throughput.py). One thread: local."""
+    bench/bench_throughput.py). One thread: local.
+
+    A new job overlaps its collection with its updates unless its section says otherwise
+    (NEW_JOB_OVERLAP, on every backend, so that the backend still does not change what is
+    learned); saved: it is a job folder's config.json, whose missing `overlap` means what it
+    meant then (off)."""
     raw_sampler = {} if raw_sampler is None else raw_sampler
-    if (isinstance(raw_sampler, dict) and not {"backend", "workers"} & set(raw_sampler)
-            and env.num_threads >= 2 and env.num_envs >= env.num_threads):
+    if not isinstance(raw_sampler, dict):
+        return from_dict(SamplerConfig, raw_sampler, "sampler")  # the error names the section
+    if not {"backend", "workers"} & set(raw_sampler) and env.num_threads >= 2 and env.num_envs >= env.num_threads:
         raw_sampler = {**raw_sampler, "backend": "processes", "workers": env.num_threads}
+    if not saved:
+        raw_sampler = {"overlap": NEW_JOB_OVERLAP, **raw_sampler}
     return from_dict(SamplerConfig, raw_sampler, "sampler")
+
+
+NEW_JOB_OVERLAP = True
+"""sampler.overlap of new jobs (imitation and dual). Session 28, seed 0, both cores, 10
+minutes: 1.10x the samples on CMU 05_06 (68 / 39 mm against 72 / 40) and 1.19x on 05_13
+(50 / 41 against 62 / 52 mm); at equal samples (one core each, side by side) no worse
+(05_06 at 0.87 M: 78 / 43 against 88 / 47 mm). README, "Quality", session 28."""
 
 
 RESUME_FREE = ("backend", "address", "cpus_per_worker", "max_worker_restarts")

@@ -91,7 +91,7 @@ def resolve_dual(raw, saved=False, job_dir=None):
                   reward=reward_config(raw.get("reward_preset", DUAL_REWARD_PRESET), **(raw.get("reward") or {})),
                   ppo_preset=raw.get("ppo_preset", "fast"), ppo=ppo_config(raw.get("ppo_preset", "fast"), **ppo),
                   budget=from_dict(Budget, raw.get("budget") or {"minutes": 10.0}, "budget"), seed=seed,
-                  sampler=sampler_from_config(raw.get("sampler"), env),
+                  sampler=sampler_from_config(raw.get("sampler"), env, saved),
                   evaluation=from_dict(GaitEvaluationConfig, raw.get("evaluation") or {}, "evaluation"),
                   torque_scale=_torque_scale(raw.get("torque_scale", 1.0)))
     check_has_evaluations(job.reward, job.evaluation)
