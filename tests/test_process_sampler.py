@@ -57,9 +57,8 @@ def test_overlapped_collection_learns_alike_on_both_backends_lags_one_update_and
     assert [r["iteration"] for r in read_progress(tmp_path / "processes")] == [1, 2, 3, 4, 5]
     # How a job learns may not change on a resume (its identity), where it runs may.
     base = {"clip": "x.bvh", "env": {"num_threads": 2}}
-    assert resolve(dict(base, sampler={"overlap": True})).identity() != resolve(base).identity()
-    assert (resolve(dict(base, sampler={"overlap": True})).identity()
-            == resolve(dict(base, sampler={"overlap": True, "backend": "ray", "workers": 2})).identity())
+    assert resolve(dict(base, sampler={"overlap": False})).identity() != resolve(base).identity()
+    assert resolve(base).identity() == resolve(dict(base, sampler={"backend": "ray", "workers": 2})).identity()
 
 
 def test_overlapped_collection_still_learns_the_toy_task(tmp_path):

@@ -106,7 +106,7 @@ def test_cli_job_joins_the_cluster_by_its_address(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     saved = json.loads((tmp_path / "job" / "config.json").read_text())
     assert saved["sampler"] == {"backend": "ray", "workers": 2, "address": address, "cpus_per_worker": 1,
-                                "max_worker_restarts": 3}
+                                "max_worker_restarts": 3, "overlap": True}
     assert [r["samples"] for r in read_progress(tmp_path / "job")] == [128]
     assert np.isfinite(read_progress(tmp_path / "job")[0]["imitation_return"])
 
