@@ -375,13 +375,14 @@ def test_a_dual_job_keeps_its_best_policy_by_falls_and_synthesis_plays_it(dual_j
     played = load_synthesizer(dual_job).policy.policy.state_dict()
     assert all(torch.equal(shipped[k], played[k]) for k in shipped)
     # fewer falls beat less force; equal falls: less force and less skating win, 0.01 m/s of
-    # skating against 0.5 % of body weight (session 23's two policies, in that order)
+    # skating against 1 % of body weight
     def rec(falls, force, skating):
         return {"falls": falls, "residual_force_body_weight_ratio": force, "foot_skating_m_s": skating}
     assert gait_quality_key(rec(1, 0.9, 1.0)) > gait_quality_key(rec(2, 0.1, 0.3))
     assert gait_quality_key(rec(2, 0.10, 0.4)) > gait_quality_key(rec(2, 0.11, 0.4))
-    assert gait_quality_key(rec(0, 0.180, 0.419)) > gait_quality_key(rec(0, 0.177, 0.429))
-    assert gait_quality_key(rec(0, 0.180, 0.419)) < gait_quality_key(rec(0, 0.170, 0.429))
+    assert gait_quality_key(rec(0, 0.180, 0.419)) < gait_quality_key(rec(0, 0.165, 0.429))
+    # the bundled model's iterations 1112 and 622 as their job evaluated them: session 23's choice
+    assert gait_quality_key(rec(0, 0.1799, 0.422)) > gait_quality_key(rec(0, 0.1764, 0.4275))
     assert gait_quality_key(rec(0, 0.5, 0.9)) > gait_quality_key({"falls": 0, "residual_force_mean_n": 10})
 
 

@@ -29,7 +29,7 @@ RATE_STEP = 1.5
 RATE_FLOOR = 0.01
 """adapt_rate never goes below this share of the configured rate."""
 BEHAVIOUR_WEIGHT_MAX = 2.0
-"""Cap of a lagged sample's weight pi_old / pi_behaviour (PPO.update(lagged=True)): truncated
+"""Cap of a lagged sample's weight pi_current / pi_behaviour (PPO.update(lagged=True)): truncated
 importance sampling, as V-trace truncates its ratios, so a sample the older policy drew in
 the tail of a now narrower action distribution (the curriculum's exploration switch) cannot
 swamp its minibatch."""

@@ -102,11 +102,12 @@ def pooled_figures(figures, seeds):
     return pooled
 
 
-SKATING_PCT_PER_M_S = 50.0
+SKATING_PCT_PER_M_S = 100.0
 """Percent of body weight in residual force that one m/s of foot skating costs in
-gait_quality_key: 0.01 m/s less skating is worth 0.5 % more force. Session 23 kept, by hand,
-the bundled model's policy that skated 0.01 m/s less for 0.3 % more force (and walked
-straighter): its own key, blind to skating, had kept the other."""
+gait_quality_key: 0.01 m/s less skating is worth 1 % more force, as sliding feet show in the
+animation and the force does not. Session 23 kept, by hand, the bundled model's last policy
+(its own evaluation: 18.0 %, skating 0.422 m/s) over the key's choice, iteration 622 (17.6 %,
+0.428); the key makes that choice itself from 64 on."""
 
 
 def gait_quality_key(metrics):
