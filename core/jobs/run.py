@@ -237,26 +237,24 @@ def _run_training(env_factory, ppo_config: PPOConfig, budget: Budget, job_dir, r
                 return evals is None or evals.succeeded
 
             overlap = sampler is not None and sampler.overlap
-            started_at = None  # the iteration whose policy the collection in flight was handed
+            in_flight = False  # a collection started before the last update, with its weights
 
             def start_collection():
-                nonlocal started_at
                 sampling.start(ppo, T, controls=curriculum.controls() if curriculum else None)
-                started_at = iteration
 
             while not budget.reached(iteration, samples, elapsed, succeeded()) and not stop():
                 t0 = time.monotonic()
                 restarts_before = sampling.worker_restarts
-                if started_at is None:
+                if not in_flight:
                     start_collection()
-                lagged = started_at < iteration
                 rollout = sampling.finish(ppo, should_stop=stop)
-                started_at = None
+                lagged, in_flight = in_flight, False  # one in flight was handed the weights of one update ago
                 if rollout is None:
                     aborted = True
                     break
                 if overlap and not budget.reached(iteration + 1, samples + rollout.num_samples, elapsed, succeeded()):
                     start_collection()  # the next iteration's data, collected while this one updates
+                    in_flight = True
                 t1 = time.monotonic()
                 losses = ppo.update(rollout, should_stop=stop, lagged=lagged)
                 if losses is None:
