@@ -61,7 +61,7 @@ LIMITS = {
     "RepairConfig": {"max_joint_speed_deg_s": POSITIVE, "max_gap_s": POSITIVE},
     "HumanoidConfig": {"total_mass_kg": POSITIVE, "static_angle_rad": Range(0.0, math.pi),
                        "limit_margin_deg": Range(0.0, 360.0), "gain_scale": POSITIVE, "torque_scale": POSITIVE,
-                       "foot_width_m": POSITIVE,
+                       "foot_width_m": POSITIVE, "solver_iterations": Range(1, 10000),
                        "timestep_s": Range(0.0, 1.0, lo_open=True), "floor_timeconst_s": Range(0.0, 1.0, lo_open=True)},
     "DataConfig": {"fps": Range(0.0, 10000.0, lo_open=True), "past": AT_LEAST_1, "future": AT_LEAST_1,
                    "test_fraction": FRACTION, "split_seed": SEED, "stride": AT_LEAST_1},

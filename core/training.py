@@ -90,7 +90,7 @@ its ends (evaluation.interval_s 0); saved jobs keep what they trained with.
 75 / 31 mm at 21.2 % of body weight against 62 / 27 mm at 27.0 %: less force for more error,
 neither at the targets; not kept."""
 IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True,
-                               "torque_scale": 1.5, "solver": "pgs"}
+                               "torque_scale": 1.5, "solver": "pgs", "solver_iterations": 20}
 """Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
 a third fewer physics steps per sample, so ~1.27x the samples in a minute (bench_quality, one
 core per job, side by side, seed 0). At equal minutes it tracked as well or better: 5 min on
@@ -122,7 +122,11 @@ against Newton: at 3 minutes 4 of 10 whole against 3, world / root-relative MPJP
 against 143 / 73; at 5 minutes 8 and 8 whole, 71 / 44 against 82 / 48; at 10 minutes 10 and 10
 whole, 54 / 29 against 56 / 33 (world better on 6 of 10 pairs, root-relative on 7, 2 equal), residual force 16.3 % of body weight
 against 16.1 % (lower on 5 of 10; 05_06 seed 0 +4.1 points, 02_01 +1.9), penetration and
-skating the same (README, Quality: session 23)."""
+skating the same (README, Quality: session 23).
+At most 20 PGS iterations a step, not MuJoCo's 100 (session 29): 1.10x the samples in 10
+minutes (05_06, one core per job, side by side, seed 0: 1.19 M against 1.08 M) at the same
+quality (whole, 73 / 37 mm on 15.4 % of body weight against 74 / 38 mm on 15.9 %; feet 3 mm
+into the floor against 4). Saved jobs keep 100 (a config.json without the key)."""
 IMITATION_EVALUATION_DEFAULTS = {"physics_refine": 2}
 """New imitation jobs play their evaluations, and so Bake, at 600 Hz on a floor of 0.0035 s:
 twice the training's rate, and the floor as hard as that rate allows (two steps, as the

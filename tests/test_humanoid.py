@@ -163,6 +163,31 @@ def test_the_floor_decides_its_contacts_when_asked_and_mujoco_mixes_them_otherwi
     assert solref[0] == pytest.approx(0.01) and friction == pytest.approx(0.6)
 
 
+def test_solver_iterations_cap_the_constraint_solver_and_refuse_zero(ballet):
+    from core.config_util import ConfigError, from_dict
+    from core.humanoid import HumanoidConfig
+
+    assert build(ballet).model.opt.iterations == 100  # MuJoCo's default, every old job's
+    capped = build(ballet, solver="pgs", solver_iterations=20)
+    assert capped.model.opt.iterations == 20
+    # 0.3 s held in the zero pose, on the floor: the cap binds (PGS wants more at its
+    # tolerance), and the motion is the same to 2 mm and 2 mrad
+    states, most = [], []
+    for model in (build(ballet, solver="pgs").model, capped.model):
+        data = mujoco.MjData(model)
+        iterations = []
+        for _ in range(135):
+            mujoco.mj_step(model, data)
+            iterations.append(int(data.solver_niter[0]))
+        assert data.ncon > 0, "the feet should be on the floor"
+        states.append(data.qpos.copy())
+        most.append(max(iterations))
+    assert most[0] > 20 and most[1] <= 20
+    np.testing.assert_allclose(states[1], states[0], atol=2e-3)
+    with pytest.raises(ConfigError, match=r"humanoid.solver_iterations: 0 is out of range; allowed: an integer >= 1"):
+        from_dict(HumanoidConfig, {"solver_iterations": 0}, "humanoid")
+
+
 def test_the_solver_option_picks_mujocos_constraint_solver_and_refuses_an_unknown_one(ballet):
     from core.config_util import ConfigError, from_dict
     from core.humanoid import HumanoidConfig

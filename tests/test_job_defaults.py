@@ -122,6 +122,19 @@ def test_a_run_job_caps_the_push_and_weighs_the_feet_under_its_own_settings(walk
     assert resolve(jobs.job_config(walk, motion="run", iterations=1)).env.residual_max_push == 0.1
 
 
+def test_new_jobs_cap_the_solver_at_20_iterations_saved_ones_keep_100_and_a_users_cap_wins(walk, tmp_path):
+    job = resolve({"clip": walk})
+    assert job.humanoid.solver_iterations == 20
+    assert make_env(job, *build_problem(job)[1:], num_envs=1).model.opt.iterations == 20
+    saved = job.to_dict()
+    assert saved["humanoid"]["solver_iterations"] == 20  # spelled out: a resumed job keeps its physics
+    del saved["humanoid"]["solver_iterations"]  # a job saved before the setting (session 29)
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    old = read_config_file(str(tmp_path / "config.json"))
+    assert make_env(old, *build_problem(old)[1:], num_envs=1).model.opt.iterations == 100
+    assert resolve({"clip": walk, "humanoid": {"solver_iterations": 50}}).humanoid.solver_iterations == 50
+
+
 def test_new_jobs_solve_contacts_with_pgs_saved_ones_keep_newton_and_a_users_solver_wins(walk, tmp_path):
     import mujoco
 

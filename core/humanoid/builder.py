@@ -82,6 +82,7 @@ def build_spec(clip, config=None):
     spec.option.timestep = config.timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.solver = getattr(mujoco.mjtSolver, f"mjSOL_{config.solver.upper()}")
+    spec.option.iterations = config.solver_iterations
     spec.compiler.degree = False
     _floor(spec, config.floor_friction, config.floor_timeconst_s, config.floor_decides_contact)
 

@@ -56,6 +56,14 @@ class HumanoidConfig:
     control policy is trained for its physics). On the dual job's humanoid (nv 66, 2-3
     contacts) PGS stepped 1.27x as fast as Newton, its qpos 3e-5 off after 15 substeps; CG was
     no faster (session 21, raw mj_step on 160 states of a policy run)."""
+    solver_iterations: int = 100
+    """The most iterations the constraint solver runs per step (MuJoCo's opt.iterations; 100 is
+    its default). A humanoid on the floor has few constraint rows (05_06 under a trained
+    policy: 1.2 contacts, 5 rows), and PGS at MuJoCo's tolerance of 1e-8 spends 57-70
+    iterations on them: with 20 a 300 Hz policy step takes 318 us against 392 while the
+    policy plays 05_06 the same (68.6 against 68.5 mm world MPJPE, every iteration count from
+    5 to 100 within 0.3 mm). New imitation jobs take 20 (core.training.IMITATION_HUMANOID_DEFAULTS);
+    dual jobs and saved jobs keep 100."""
 
     def __post_init__(self):
         if self.solver not in SOLVERS:
