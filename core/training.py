@@ -51,7 +51,7 @@ float (35_17's 10-minute policy had no foot on the floor in 62 % of the frames, 
 root-relative MPJPE and residual force: 35_17 73 / 39 mm, 24.7 % against 49 / 18, 55 %;
 05_06 76 / 43, 13.3 % against 76 / 38, 18.1 %; 05_13 54 / 43, 11.8 % against 60 / 49,
 12.6 %; 90_05 40 / 24, 14.4 % against 44 / 23, 13.5 %; the Bandai walk 60 / 35, 14.5 %
-against 58 / 36, 14.1 % (README, Quality). The cap alone (the paper's torque limits) left
+against 58 / 36, 14.1 % (docs/quality-history.md). The cap alone (the paper's torque limits) left
 05_06 at frame 118 at 10 minutes: its leap needs the stronger legs once the force cannot
 carry it. Saved jobs keep what they trained with (no cap)."""
 IMITATION_PPO_DEFAULTS = {"log_std": -1.6, "policy_lr": 3e-4, "target_kl": 0.02}
@@ -64,7 +64,7 @@ A learning rate that follows the update's KL (target_kl 0.02; up to 3e-4, the pr
 rate is 1e-4; it settles near 1.3e-4). Sessions 18-19, 10 minutes, one core per job, side by
 side, 9 pairs (every bench clip on seed 0, 05_06 also on seed 1, 35_17 twice): 9 successes
 against 8 (05_06 seed 0 fell at frame 121 on 1e-4), mean world MPJPE 66 against 72 mm, residual
-force 16.8 against 18.4 % of body weight, lower on 7 of 9 (README, Quality: session 19)."""
+force 16.8 against 18.4 % of body weight, lower on 7 of 9 (docs/quality-history.md: session 19)."""
 MOTION_SETTINGS = {"general": {}, "run": {"env": {"residual_max_push": 0.1}, "reward": {"w_foot_vel": 0.2}}}
 """A job's `"motion"`: settings for a kind of motion, under the job's own (which win). A job
 folder's config.json spells out what they resolved to, so it does not keep the key.
@@ -79,11 +79,11 @@ in session 24: 65 / 27, 24.4 %, 0.34; the push cap alone: 66 / 33, 14.8 %, feet 
 clip tracks worse for less force: the walks 02_01 24 / 10, 9.7 % against 23 / 9, 11.9 %, Bandai
 70 / 41, 11.5 % against 63 / 35, 12.6 %, the synthetic 59 / 26, 9.7 % against 32 / 18, 14.0 %;
 05_06 91 / 47, 11.6 % against 78 / 41, 16.2 %; 05_13 71 / 59, 9.4 % against 52 / 43, 14.2 %;
-90_05 63 / 30, 12.1 % against 39 / 22, 14.3 % (README, Quality: session 25)."""
+90_05 63 / 30, 12.1 % against 39 / 22, 14.3 % (docs/quality-history.md: session 25)."""
 IMITATION_RESIDUAL_MAX = 0.45
 """New imitation jobs move their residual weight with their evaluations, from the preset's up
 to this (reward.w_residual_max, core.jobs.curriculum): up while the clip plays whole on more
-than 15 % of body weight in residual force, down otherwise. A/B: README, Quality.
+than 15 % of body weight in residual force, down otherwise. A/B: docs/quality-history.md.
 Not for a job that sets w_residual_max (null: off) or w_residual_end, or evaluates only at
 its ends (evaluation.interval_s 0); saved jobs keep what they trained with.
 0.7 (session 16, 35_17 where 0.45 is reached, 10 minutes, one core each, side by side, seed 0):
@@ -122,7 +122,7 @@ against Newton: at 3 minutes 4 of 10 whole against 3, world / root-relative MPJP
 against 143 / 73; at 5 minutes 8 and 8 whole, 71 / 44 against 82 / 48; at 10 minutes 10 and 10
 whole, 54 / 29 against 56 / 33 (world better on 6 of 10 pairs, root-relative on 7, 2 equal), residual force 16.3 % of body weight
 against 16.1 % (lower on 5 of 10; 05_06 seed 0 +4.1 points, 02_01 +1.9), penetration and
-skating the same (README, Quality: session 23).
+skating the same (docs/quality-history.md: session 23).
 At most 20 PGS iterations a step, not MuJoCo's 100 (session 29): 1.10x the samples in 10
 minutes (05_06, one core per job, side by side, seed 0: 1.19 M against 1.08 M) at the same
 quality (whole, 73 / 37 mm on 15.4 % of body weight against 74 / 38 mm on 15.9 %; feet 3 mm

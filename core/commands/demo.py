@@ -21,7 +21,7 @@ EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.
 """The repository's examples/ folder (beside core/): the demo clip, CMU 05_06 with subject 08's ASF."""
 DEMO_AMC, DEMO_ASF = "05_06.amc", "08.asf"
 DEMO_SETTINGS = {"env": {"residual_log_std": -1.0, "residual_log_std_played": -1.6, "residual_max_lift": None}}
-"""The demo's job settings on the ballet clip (README, Quality): explore the residual force
+"""The demo's job settings on the ballet clip (docs/quality-history.md): explore the residual force
 widely until an evaluation plays the clip whole, with no cap on its lift. With the defaults
 05_06 stalls at its leap (frames 112-122) until 5-7 minutes; so it plays whole within the
 demo's 3 minutes (both cores, seed 0: from 2.1 min, 80 mm at 3), leaning on the residual

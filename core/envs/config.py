@@ -45,7 +45,7 @@ class RewardConfig:
     against 63.5 % (the shipped policy's 64.4: the term did not move it), 4 run-start falls of
     40 against 6 (models/cmu_locomotion/README.md). On 05_06 (10 minutes, one core per job, side
     by side, seed 1): 67 / 41 mm, 13.6 % against 73 / 39 mm, 14.2 %, the left foot down in 19 % of
-    the frames against 46 (the dancer's 15), but skating 0.44 against 0.34 m/s (README, Quality)."""
+    the frames against 46 (the dancer's 15), but skating 0.44 against 0.34 m/s (docs/quality-history.md)."""
     w_residual: float = 0.05
     """Weight of the residual-force regularizer (ignored when the residual mode is off)."""
     k_pose: float = 2.0

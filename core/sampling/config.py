@@ -77,7 +77,7 @@ NEW_JOB_OVERLAP = True
 """sampler.overlap of new jobs (imitation and dual). Session 28, seed 0, both cores, 10
 minutes: 1.10x the samples on CMU 05_06 (68 / 39 mm against 72 / 40) and 1.19x on 05_13
 (50 / 41 against 62 / 52 mm); at equal samples (one core each, side by side) no worse
-(05_06 at 0.87 M: 78 / 43 against 88 / 47 mm). README, "Quality", session 28."""
+(05_06 at 0.87 M: 78 / 43 against 88 / 47 mm). docs/quality-history.md, session 28."""
 
 
 RESUME_FREE = ("backend", "address", "cpus_per_worker", "max_worker_restarts")
