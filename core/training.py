@@ -126,7 +126,8 @@ skating the same (docs/quality-history.md: session 23).
 At most 20 PGS iterations a step, not MuJoCo's 100 (session 29): 1.10x the samples in 10
 minutes (05_06, one core per job, side by side, seed 0: 1.19 M against 1.08 M) at the same
 quality (whole, 73 / 37 mm on 15.4 % of body weight against 74 / 38 mm on 15.9 %; feet 3 mm
-into the floor against 4). Saved jobs keep 100 (a config.json without the key)."""
+into the floor against 4); 05_13 1.05x (beside other work), whole at 64 / 51 mm on 9.7 % against
+69 / 59 on 12.8 %. Saved jobs keep 100 (a config.json without the key)."""
 IMITATION_EVALUATION_DEFAULTS = {"physics_refine": 2}
 """New imitation jobs play their evaluations, and so Bake, at 600 Hz on a floor of 0.0035 s:
 twice the training's rate, and the floor as hard as that rate allows (two steps, as the

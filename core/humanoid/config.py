@@ -62,7 +62,7 @@ class HumanoidConfig:
     policy: 1.2 contacts, 5 rows), and PGS at MuJoCo's tolerance of 1e-8 spends 57-70
     iterations on them: with 20 a 300 Hz policy step takes 318 us against 392 while the
     policy plays 05_06 the same (68.6 against 68.5 mm world MPJPE, every iteration count from
-    5 to 100 within 0.3 mm). New imitation jobs take 20 (core.training.IMITATION_HUMANOID_DEFAULTS);
+    5 to 100 within 0.4 mm). New imitation jobs take 20 (core.training.IMITATION_HUMANOID_DEFAULTS);
     dual jobs and saved jobs keep 100."""
 
     def __post_init__(self):
