@@ -163,6 +163,18 @@ def test_the_floor_decides_its_contacts_when_asked_and_mujoco_mixes_them_otherwi
     assert solref[0] == pytest.approx(0.01) and friction == pytest.approx(0.6)
 
 
+def _held_on_floor(model, steps=135):
+    """(qpos (nq,), most solver iterations of a step) after `steps` steps from the zero pose
+    with its PD targets held (0.3 s at the default 450 Hz); the feet must end on the floor."""
+    data = mujoco.MjData(model)
+    most = 0
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+        most = max(most, int(data.solver_niter[0]))
+    assert data.ncon > 0, "the feet should be on the floor"
+    return data.qpos.copy(), most
+
+
 def test_solver_iterations_cap_the_constraint_solver_and_refuse_zero(ballet):
     from core.config_util import ConfigError, from_dict
     from core.humanoid import HumanoidConfig
@@ -172,18 +184,10 @@ def test_solver_iterations_cap_the_constraint_solver_and_refuse_zero(ballet):
     assert capped.model.opt.iterations == 20
     # 0.3 s held in the zero pose, on the floor: the cap binds (PGS wants more at its
     # tolerance), and the motion is the same to 2 mm and 2 mrad
-    states, most = [], []
-    for model in (build(ballet, solver="pgs").model, capped.model):
-        data = mujoco.MjData(model)
-        iterations = []
-        for _ in range(135):
-            mujoco.mj_step(model, data)
-            iterations.append(int(data.solver_niter[0]))
-        assert data.ncon > 0, "the feet should be on the floor"
-        states.append(data.qpos.copy())
-        most.append(max(iterations))
-    assert most[0] > 20 and most[1] <= 20
-    np.testing.assert_allclose(states[1], states[0], atol=2e-3)
+    (free, free_most), (held, held_most) = (_held_on_floor(build(ballet, solver="pgs").model),
+                                            _held_on_floor(capped.model))
+    assert free_most > 20 and held_most <= 20
+    np.testing.assert_allclose(held, free, atol=2e-3)
     with pytest.raises(ConfigError, match=r"humanoid.solver_iterations: 0 is out of range; allowed: an integer >= 1"):
         from_dict(HumanoidConfig, {"solver_iterations": 0}, "humanoid")
 
@@ -197,13 +201,6 @@ def test_the_solver_option_picks_mujocos_constraint_solver_and_refuses_an_unknow
     assert pgs.model.opt.solver == mujoco.mjtSolver.mjSOL_PGS
     assert build(ballet, solver="cg").model.opt.solver == mujoco.mjtSolver.mjSOL_CG
     # the same physics to within the solvers' tolerance: 0.3 s held in the zero pose, on the floor
-    states = []
-    for model in (build(ballet).model, pgs.model):
-        data = mujoco.MjData(model)
-        for _ in range(135):
-            mujoco.mj_step(model, data)
-        assert data.ncon > 0, "the feet should be on the floor"
-        states.append(data.qpos.copy())
-    np.testing.assert_allclose(states[1], states[0], atol=1e-3)
+    np.testing.assert_allclose(_held_on_floor(pgs.model)[0], _held_on_floor(build(ballet).model)[0], atol=1e-3)
     with pytest.raises(ConfigError, match=r"humanoid.solver: unknown solver 'sor'; choose one of newton, pgs, cg"):
         from_dict(HumanoidConfig, {"solver": "sor"}, "humanoid")  # a job config's "humanoid" section

@@ -18,6 +18,12 @@ def _floor_timeconst(model):
     return float(model.geom_solref[model.geom("floor").id][0])
 
 
+def read_back(saved, tmp_path):
+    """A job config dict written as a job folder's config.json and read back as a saved job."""
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    return read_config_file(str(tmp_path / "config.json"))
+
+
 def test_a_new_job_simulates_at_300_hz_with_10_steps_per_action_on_a_stiffer_floor_that_decides(walk):
     job = resolve({"clip": walk})
     assert job.humanoid.timestep_s == pytest.approx(1 / 300)
@@ -34,8 +40,7 @@ def test_a_job_saved_before_the_floor_decided_keeps_its_mixed_contact_and_signed
     saved = resolve({"clip": walk}).to_dict()
     saved["humanoid"]["floor_timeconst_s"] = 0.01
     del saved["humanoid"]["floor_decides_contact"], saved["env"]["canonical_tilt"]  # not in its version yet
-    (tmp_path / "config.json").write_text(json.dumps(saved))
-    job = read_config_file(str(tmp_path / "config.json"))
+    job = read_back(saved, tmp_path)
     assert not job.env.canonical_tilt
     env = make_env(job, *build_problem(job)[1:], num_envs=1)
     assert _floor_timeconst(env.model) == pytest.approx(0.01) and env.model.geom_priority[env.model.geom("floor").id] == 0
@@ -44,8 +49,7 @@ def test_a_job_saved_before_the_floor_decided_keeps_its_mixed_contact_and_signed
 def test_a_job_saved_with_a_fixed_learning_rate_keeps_it_and_a_users_rate_wins(walk, tmp_path):
     saved = resolve({"clip": walk}).to_dict()
     saved["ppo"].update(policy_lr=1e-4, target_kl=None)  # as jobs before session 19 were saved
-    (tmp_path / "config.json").write_text(json.dumps(saved))
-    job = read_config_file(str(tmp_path / "config.json"))
+    job = read_back(saved, tmp_path)
     assert job.ppo.policy_lr == 1e-4 and job.ppo.target_kl is None
     mine = resolve({"clip": walk, "ppo": {"policy_lr": 5e-5, "target_kl": None}})
     assert mine.ppo.policy_lr == 5e-5 and mine.ppo.target_kl is None
@@ -57,8 +61,7 @@ def test_a_saved_job_keeps_the_papers_450_hz(walk, tmp_path):
     saved = resolve({"clip": walk}).to_dict()
     saved["humanoid"]["timestep_s"] = 1 / 450
     del saved["humanoid"]["floor_timeconst_s"], saved["humanoid"]["floor_decides_contact"]  # not in its version yet
-    (tmp_path / "config.json").write_text(json.dumps(saved))
-    job = read_config_file(str(tmp_path / "config.json"))
+    job = read_back(saved, tmp_path)
     env = make_env(job, *build_problem(job)[1:], num_envs=1)
     assert env.model.opt.timestep == pytest.approx(1 / 450) and env.substeps == 15
     assert _floor_timeconst(env.model) == pytest.approx(0.02)  # MuJoCo's, as it trained
@@ -73,8 +76,7 @@ def test_new_jobs_evaluate_twice_as_fine_saved_ones_as_they_trained_and_bad_valu
     assert job.evaluation.physics_refine == 2
     saved = job.to_dict()
     del saved["evaluation"]["physics_refine"]  # a job saved before the setting
-    (tmp_path / "config.json").write_text(json.dumps(saved))
-    assert read_config_file(str(tmp_path / "config.json")).evaluation.physics_refine == 1
+    assert read_back(saved, tmp_path).evaluation.physics_refine == 1
     assert resolve({"clip": walk, "evaluation": {"physics_refine": 1}}).evaluation.physics_refine == 1
     for bad in (0, 9, 1.5, "2"):
         with pytest.raises(ConfigError, match="physics_refine"):
@@ -90,8 +92,7 @@ def test_new_jobs_cap_the_residual_lift_on_stronger_legs_saved_and_explicit_ones
     np.testing.assert_allclose(env.model.actuator_forcerange, 1.5 * paper.actuator_forcerange)
     saved = job.to_dict()
     del saved["env"]["residual_max_lift"], saved["humanoid"]["torque_scale"]  # a job saved before the settings
-    (tmp_path / "config.json").write_text(json.dumps(saved))
-    old = read_config_file(str(tmp_path / "config.json"))
+    old = read_back(saved, tmp_path)
     assert old.env.residual_max_lift is None and old.humanoid.torque_scale == 1.0
     assert resolve({"clip": walk, "env": {"residual_mode": "explicit"}}).env.residual_max_lift is None
     assert resolve({"clip": walk, "env": {"residual_max_lift": None}}).env.residual_max_lift is None  # off by choice
@@ -109,8 +110,7 @@ def test_a_run_job_caps_the_push_and_weighs_the_feet_under_its_own_settings(walk
                    "reward": {"w_foot_vel": 0.0}})
     assert own.env.residual_max_push == 0.15 and own.reward.w_foot_vel == 0.0  # the job's own settings win
     # the job folder spells the settings out; read back, the job is the same one
-    (tmp_path / "config.json").write_text(json.dumps(job.to_dict()))
-    saved = read_config_file(str(tmp_path / "config.json"))
+    saved = read_back(job.to_dict(), tmp_path)
     assert saved.env.residual_max_push == 0.1 and saved.reward.w_foot_vel == 0.2
     assert saved.identity() == job.identity()
     with pytest.raises(ConfigError, match="motion: unknown kind of motion 'ballet'.*general, run"):
@@ -129,8 +129,7 @@ def test_new_jobs_cap_the_solver_at_20_iterations_saved_ones_keep_100_and_a_user
     saved = job.to_dict()
     assert saved["humanoid"]["solver_iterations"] == 20  # spelled out: a resumed job keeps its physics
     del saved["humanoid"]["solver_iterations"]  # a job saved before the setting (session 29)
-    (tmp_path / "config.json").write_text(json.dumps(saved))
-    old = read_config_file(str(tmp_path / "config.json"))
+    old = read_back(saved, tmp_path)
     assert make_env(old, *build_problem(old)[1:], num_envs=1).model.opt.iterations == 100
     assert resolve({"clip": walk, "humanoid": {"solver_iterations": 50}}).humanoid.solver_iterations == 50
 
@@ -144,8 +143,7 @@ def test_new_jobs_solve_contacts_with_pgs_saved_ones_keep_newton_and_a_users_sol
     saved = job.to_dict()
     assert saved["humanoid"]["solver"] == "pgs"  # spelled out: the job resumes on the solver it trained with
     del saved["humanoid"]["solver"]  # a job saved before the setting (session 22)
-    (tmp_path / "config.json").write_text(json.dumps(saved))
-    old = read_config_file(str(tmp_path / "config.json"))
+    old = read_back(saved, tmp_path)
     assert old.humanoid.solver == "newton"
     assert make_env(old, *build_problem(old)[1:], num_envs=1).model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     assert resolve({"clip": walk, "humanoid": {"solver": "newton"}}).humanoid.solver == "newton"
