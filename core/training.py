@@ -90,7 +90,7 @@ its ends (evaluation.interval_s 0); saved jobs keep what they trained with.
 75 / 31 mm at 21.2 % of body weight against 62 / 27 mm at 27.0 %: less force for more error,
 neither at the targets; not kept."""
 IMITATION_HUMANOID_DEFAULTS = {"timestep_s": 1.0 / 300.0, "floor_timeconst_s": 0.007, "floor_decides_contact": True,
-                               "torque_scale": 1.5, "solver": "pgs", "solver_iterations": 20}
+                               "torque_scale": 1.5, "solver": "pgs", "solver_iterations": 20, "level_feet": "auto"}
 """Imitation jobs simulate at 300 Hz (10 steps per 30 Hz action), not the paper's 450 (15):
 a third fewer physics steps per sample, so ~1.27x the samples in a minute (bench_quality, one
 core per job, side by side, seed 0). At equal minutes it tracked as well or better: 5 min on
@@ -127,7 +127,15 @@ At most 20 PGS iterations a step, not MuJoCo's 100 (session 29): 1.10x the sampl
 minutes (05_06, one core per job, side by side, seed 0: 1.19 M against 1.08 M) at the same
 quality (whole, 73 / 37 mm on 15.4 % of body weight against 74 / 38 mm on 15.9 %; feet 3 mm
 into the floor against 4); 05_13 1.05x (beside other work), whole at 64 / 51 mm on 9.7 % against
-69 / 59 on 12.8 %. Saved jobs keep 100 (a config.json without the key)."""
+69 / 59 on 12.8 %. Saved jobs keep 100 (a config.json without the key).
+A foot whose roll wanders where it stands is levelled (level_feet "auto", session 30; of the
+bench's clips only 05_06's right foot). 05_06, 10 minutes, one core per job, side by side:
+seed 1, 69 / 35 mm on 20.5 % of body weight, skating 0.22 m/s (the levelled reference's own
+0.31) against 82 / 45 mm on 16.9 %, skating 0.38 (0.20); seed 0, both feet levelled
+(level_feet true) 70 / 38 mm on 16.2 %, skating 0.21 (0.31) against 79 / 41 on 14.6 %, 0.33
+(0.20), and "auto" beside true 68 / 34 on 18.0 %, 0.25 against 74 / 44 on 18.0 %, 0.20: less
+error and the skating target met, for 2-4 points more residual force. Saved jobs keep the
+file's roll (a config.json without the key)."""
 IMITATION_EVALUATION_DEFAULTS = {"physics_refine": 2}
 """New imitation jobs play their evaluations, and so Bake, at 600 Hz on a floor of 0.0035 s:
 twice the training's rate, and the floor as hard as that rate allows (two steps, as the

@@ -3,11 +3,13 @@ where the data turns them past any ankle's range; clean clips are left bit for b
 import pathlib
 
 import numpy as np
+import pytest
 
-from core.humanoid import build
+from core.config_util import ConfigError, from_dict
+from core.humanoid import HumanoidConfig, build
 from core.mocap import load
-from core.mocap.foot_roll import (LEVEL_FULL_SIN, ROLL_FROM_DEG, foot_axis, foot_rolls, level_rolls, rollable_feet,
-                                  rolled_transforms)
+from core.mocap.foot_roll import (LEVEL_FULL_SIN, ROLL_FROM_DEG, WANDERING_ROLL_DEG, foot_axis, foot_rolls, level_rolls,
+                                  rollable_feet, rolled_transforms, wandering_feet)
 from core.mocap.synthetic import write_walk_bvh
 from core.reference import make_reference
 
@@ -130,3 +132,33 @@ def test_levelling_a_clean_walk_turns_its_feet_little(tmp_path):
     rot, pos, _ = rolled_transforms(clip, feet)
     for foot, roll in level_rolls(clip, feet, rot, pos).items():
         assert _turn_deg(np.broadcast_to(np.eye(3), roll.shape), roll).max() < 3.0, clip.skeleton.joints[foot].name
+
+
+def test_auto_levels_only_the_foot_whose_roll_wanders_where_it_stands(tmp_path):
+    """level_feet "auto": on 05_06 only the right foot, whose roll spreads tens of degrees
+    over the frames it stands in, is levelled: its reference box lies level as with
+    level_feet True, and the left foot and every other body keep the plain build's
+    orientations. A clean walk levels nothing; a value other than true, false or "auto" is
+    refused."""
+    from core.reference import clip_qpos
+
+    clip = _ballet().resample(30)
+    plain, level, auto = build(clip), build(clip, level_feet=True), build(clip, level_feet="auto")
+    assert [p.name for p in auto.plan if p.level_sole] == ["rfoot"]
+    feet = rollable_feet(plain.plan)
+    rot, pos, _ = rolled_transforms(clip, feet)
+    assert wandering_feet(clip, feet, rot, pos) == [clip.skeleton.index["rfoot"]]
+    tilt_plain, tilt_auto = (_sole_side_tilt_deg(h, clip_qpos(clip, h)) for h in (plain, auto))
+    right = [p.name for p in plain.plan if p.role == "foot"].index("rfoot")
+    assert np.median(tilt_plain[:, right]) > 30 and np.median(tilt_auto[:, right]) < 5
+    ref_plain, ref_level, ref_auto = (make_reference(clip, h) for h in (plain, level, auto))
+    k_right = next(k for k, p in enumerate(auto.plan) if p.name == "rfoot")
+    others = [k for k in range(len(auto.plan)) if k != k_right]
+    np.testing.assert_allclose(ref_auto.body_quat[:, others], ref_plain.body_quat[:, others], atol=1e-9)
+    np.testing.assert_allclose(ref_auto.body_quat[:, k_right], ref_level.body_quat[:, k_right], atol=1e-9)
+
+    walk = load(write_walk_bvh(str(tmp_path / "walk.bvh"), frames=60))
+    assert not any(p.level_sole for p in build(walk, level_feet="auto").plan)
+    assert WANDERING_ROLL_DEG > 22  # above every foot of a clean bench clip (foot_roll's docstring)
+    with pytest.raises(ConfigError, match='level_feet: .yes. is not true, false or "auto"'):
+        from_dict(HumanoidConfig, {"level_feet": "yes"}, "humanoid")  # as a job's config.json is read

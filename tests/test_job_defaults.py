@@ -1,5 +1,6 @@
 """New imitation jobs get the settings measured best per minute; saved jobs keep theirs."""
 import json
+import os
 
 import numpy as np
 import pytest
@@ -147,3 +148,21 @@ def test_new_jobs_solve_contacts_with_pgs_saved_ones_keep_newton_and_a_users_sol
     assert old.humanoid.solver == "newton"
     assert make_env(old, *build_problem(old)[1:], num_envs=1).model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     assert resolve({"clip": walk, "humanoid": {"solver": "newton"}}).humanoid.solver == "newton"
+
+
+def test_new_jobs_level_only_a_foot_whose_roll_wanders_saved_ones_keep_the_files_roll(tmp_path):
+    """humanoid.level_feet "auto" for new jobs: on the demo's 05_06 the right foot is levelled
+    (its roll wanders where it stands) and the left is not; a job saved before the setting
+    builds both feet as the file rolls them, and a user's choice wins."""
+    from core.commands.demo import DEMO_AMC, DEMO_ASF, EXAMPLES
+
+    ballet = {"clip": os.path.join(EXAMPLES, DEMO_AMC), "asf": os.path.join(EXAMPLES, DEMO_ASF)}
+    job = resolve(ballet)
+    assert job.humanoid.level_feet == "auto"
+    assert [p.name for p in build_problem(job)[1].plan if p.level_sole] == ["rfoot"]
+    saved = job.to_dict()
+    assert saved["humanoid"]["level_feet"] == "auto"  # spelled out: a resumed job keeps its feet
+    del saved["humanoid"]["level_feet"]  # a job saved before the setting (session 30)
+    old = read_back(saved, tmp_path)
+    assert old.humanoid.level_feet is False and not any(p.level_sole for p in build_problem(old)[1].plan)
+    assert resolve({**ballet, "humanoid": {"level_feet": True}}).humanoid.level_feet is True

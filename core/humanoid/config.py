@@ -29,14 +29,16 @@ class HumanoidConfig:
     """Mocap often interpenetrates (hands on hips): only body-floor contacts by default."""
     foot_width_m: float = 0.09
     """Width of the box feet."""
-    level_feet: bool = False
+    level_feet: bool | str = False
     """True: the reference rolls each foot about its bone so that its sole faces the floor as
     squarely as the bone's direction allows, in every frame, about the roll the foot has where
     it stands (core.mocap.foot_roll.level_rolls; feet with three hinges), and the foot boxes
     are built on those soles. Mocap loses a foot's roll: 05_06's right foot's spreads 44
     degrees over the frames it stands in, so a box built in one of them stood on its edge in
     the others. False: the file's roll (turned-over feet rolled back only), as jobs before
-    this setting were built."""
+    this setting were built. "auto": only the feet whose roll wanders where they stand
+    (core.mocap.foot_roll.wandering_feet: more than 40 degrees between the 10th and 90th
+    percentile; of the bench's clips only 05_06's right foot)."""
     timestep_s: float = 1.0 / 450.0
     """Simulation step (the paper: 450 Hz)."""
     floor_friction: float = 1.0
@@ -66,5 +68,7 @@ class HumanoidConfig:
     dual jobs and saved jobs keep 100."""
 
     def __post_init__(self):
+        if not (isinstance(self.level_feet, bool) or self.level_feet == "auto"):
+            raise ConfigError(f"humanoid.level_feet: {self.level_feet!r} is not true, false or \"auto\"")
         if self.solver not in SOLVERS:
             raise ConfigError(f"humanoid.solver: unknown solver {self.solver!r}; choose one of {', '.join(SOLVERS)}")

@@ -124,7 +124,7 @@ def make_plan(clip, config):
         plans.append(BodyPlan(name=joint.name, joint=j, parent=parent, pos=np.asarray(pos, float),
                               role=roles.get(j, "spine"), hinge_axes=np.asarray(axes).reshape(-1, 3),
                               hinge_names=names, hinge_limits=limits, members=[j],
-                              level_sole=config.level_feet and roles.get(j) == "foot"))
+                              level_sole=config.level_feet is True and roles.get(j) == "foot"))
     for j in range(len(skel.joints)):
         if j in body_of or j not in subtree(skel, pelvis):
             continue
@@ -132,4 +132,19 @@ def make_plan(clip, config):
         while a not in body_of:
             a = skel.joints[a].parent
         plans[body_of[a]].members.append(j)
+    if config.level_feet == "auto":
+        _level_wandering_feet(clip, plans)
     return plans, preset
+
+
+def _level_wandering_feet(clip, plans):
+    """HumanoidConfig.level_feet "auto": level the feet whose roll wanders where they stand
+    (core.mocap.foot_roll.wandering_feet), judged on the transforms the reference would have
+    without levelling (turned-over feet rolled back)."""
+    from ..mocap.foot_roll import rollable_feet, rolled_transforms, wandering_feet
+
+    feet = rollable_feet(plans)
+    rot, pos, _ = rolled_transforms(clip, feet)
+    levelled = set(wandering_feet(clip, feet, rot, pos))
+    for plan in plans:
+        plan.level_sole = plan.joint in levelled

@@ -95,38 +95,70 @@ LEVEL_STANCE_BAND_M = 0.03
 """level_rolls: a foot stands where its joint is within this of the lowest it gets."""
 
 
+def _level_angles(skel, foot, rot, pos, rest):
+    """(phi (F,) radians, weight (F,) in [0, 1], standing (F,) bool) of one foot: the roll
+    about its bone that turns its sole to the floor, how much of it level_rolls applies, and
+    the frames it stands in; None for a foot with no bone or no sole to level. The sole's
+    normal is the foot's own: the mean, over the frames it stands in (LEVEL_STANCE_BAND_M), of
+    the way down square to its bone."""
+    axis = foot_axis(skel, foot, rest)
+    if axis is None:
+        return None
+    world_down = np.einsum("fji,j->fi", rot[:, foot], np.array([0.0, 0.0, -1.0]))  # in the foot's frame
+    square = world_down - np.outer(world_down @ axis, axis)
+    standing = pos[:, foot, 2] <= pos[:, foot, 2].min() + LEVEL_STANCE_BAND_M
+    normal = square[standing].sum(axis=0)
+    if np.linalg.norm(normal) < 1e-6:
+        return None
+    normal /= np.linalg.norm(normal)
+    phi = np.arctan2(np.cross(normal, square) @ axis, square @ normal)
+    return phi, np.clip(np.linalg.norm(square, axis=1) / LEVEL_FULL_SIN, 0.0, 1.0), standing
+
+
 def level_rolls(clip, feet, rot, pos):
     """{foot joint: (F, 3, 3) roll about its bone} for each foot of `feet` (joint indices)
     that turns its sole to face the floor as squarely as the bone's direction allows, in
     every frame; rot (F, J, 3, 3), pos (F, J, 3): the clip's world transforms (after rolling
-    turned-over feet back). The sole's normal is the foot's own: the mean, over the frames it
-    stands in (LEVEL_STANCE_BAND_M), of the way down square to its bone, so a file whose
-    roll holds still is left almost as it is and only a wandering roll is taken out.
+    turned-over feet back). The sole's normal is the foot's own (_level_angles), so a file
+    whose roll holds still is left almost as it is and only a wandering roll is taken out.
 
     Mocap solvers lose a foot's roll about its bone (the module's docstring): in CMU 05_06
     the right foot's roll spreads 44 degrees (10th to 90th percentile) over the frames it
     stands in, so the box built in one of them stood on its edge in the others. Levelled,
     the reference's sole meets the floor flat wherever the foot does."""
-    if not feet:
-        return {}
     skel = clip.skeleton
     rest = skel.rest_positions()
-    down = np.array([0.0, 0.0, -1.0])
     out = {}
     for foot in feet:
-        axis = foot_axis(skel, foot, rest)
-        if axis is None:
+        angles = _level_angles(skel, foot, rot, pos, rest)
+        if angles is not None:
+            phi, weight, _ = angles
+            out[foot] = axis_angle_matrix(foot_axis(skel, foot, rest), weight * phi)
+    return out
+
+
+WANDERING_ROLL_DEG = 40.0
+"""wandering_feet: a foot whose sole's roll, over the frames it stands in, spreads more than
+this (10th to 90th percentile of _level_angles' phi) is levelled by HumanoidConfig.level_feet
+"auto". CMU 05_06's right foot spreads 70 degrees; every other foot of the bench's clips 22
+at most (05_06's left 6, 05_13's 18 and 5, 90_05's 22 and 13, 02_01's 4 and 6, the Bandai
+walk's 5 and 13, the runs 35_17, 35_21, 38_03 6-19, the synthetic walk 0)."""
+
+
+def wandering_feet(clip, feet, rot, pos):
+    """The feet of `feet` (joint indices) whose roll wanders where they stand
+    (WANDERING_ROLL_DEG); rot, pos as level_rolls'. A foot standing in fewer than 10 frames
+    has too little to judge and is left as the file has it."""
+    skel = clip.skeleton
+    rest = skel.rest_positions()
+    out = []
+    for foot in feet:
+        angles = _level_angles(skel, foot, rot, pos, rest)
+        if angles is None or angles[2].sum() < 10:
             continue
-        world_down = np.einsum("fji,j->fi", rot[:, foot], down)  # world down in the foot's frame
-        square = world_down - np.outer(world_down @ axis, axis)
-        standing = pos[:, foot, 2] <= pos[:, foot, 2].min() + LEVEL_STANCE_BAND_M
-        normal = square[standing].sum(axis=0)
-        if np.linalg.norm(normal) < 1e-6:
-            continue
-        normal /= np.linalg.norm(normal)
-        phi = np.arctan2(np.cross(normal, square) @ axis, square @ normal)
-        weight = np.clip(np.linalg.norm(square, axis=1) / LEVEL_FULL_SIN, 0.0, 1.0)
-        out[foot] = axis_angle_matrix(axis, weight * phi)
+        spread = np.degrees(np.subtract(*np.percentile(angles[0][angles[2]], [90, 10])))
+        if spread > WANDERING_ROLL_DEG:
+            out.append(foot)
     return out
 
 
