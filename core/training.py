@@ -12,7 +12,7 @@ The JSON config of a job (every key optional except `clip`; unknown keys are err
      "repair": {"enabled": true, "max_joint_speed_deg_s": 1800, "max_gap_s": 0.25},   (core.mocap.repair)
      "evaluation": {"interval_s": 30, "physics_refine": 2},   (ImitationEvaluationConfig: the quality
                                                                  measured while training, and how Bake plays)
-     "motion": "general" | "run"}   (MOTION_SETTINGS: settings for a kind of motion, under the job's own)
+     "motion": "auto" | "general" | "run"}   (MOTION_SETTINGS: settings for a kind of motion, under the job's own)
 """
 import dataclasses
 import functools
@@ -67,7 +67,9 @@ against 8 (05_06 seed 0 fell at frame 121 on 1e-4), mean world MPJPE 66 against 
 force 16.8 against 18.4 % of body weight, lower on 7 of 9 (docs/quality-history.md: session 19)."""
 MOTION_SETTINGS = {"general": {}, "run": {"env": {"residual_max_push": 0.1}, "reward": {"w_foot_vel": 0.2}}}
 """A job's `"motion"`: settings for a kind of motion, under the job's own (which win). A job
-folder's config.json spells out what they resolved to, so it does not keep the key.
+folder's config.json spells out what they resolved to, so it does not keep the key. New jobs
+default to "auto" (_detected_motion: "run" for a clip that runs, core.motion_kind); a saved
+config.json without the key is "general".
 "run" (implicit mode only): the residual force's horizontal push cut to 0.1 of body weight
 (env.residual_max_push), so the feet move the body, and the feet's velocity term
 (reward.w_foot_vel 0.2), so they do it without sliding. Session 25, 10 minutes, one core per
@@ -251,7 +253,10 @@ def resolve(raw, base_dir=None, saved=False):
     env = raw.get("env") or {}
     if not isinstance(env, dict):
         raise ConfigError("'env' must be an object of settings")
-    env, reward = _with_motion(raw.get("motion", "general"), env, reward)
+    motion = raw.get("motion", "general" if saved else "auto")
+    if motion == "auto":
+        motion = _detected_motion(raw, path, env)
+    env, reward = _with_motion(motion, env, reward)
     new_env = {} if saved else {**NEW_JOB_ENV_DEFAULTS, **(NEW_IMITATION_ENV_DEFAULTS if _implicit(env) else {})}
     env = from_dict(EnvConfig, {**IMITATION_ENV_DEFAULTS, **new_env, **env}, "env")
     evaluation = from_dict(ImitationEvaluationConfig, {**({} if saved else IMITATION_EVALUATION_DEFAULTS),
@@ -276,12 +281,30 @@ def resolve(raw, base_dir=None, saved=False):
 def _with_motion(motion, env, reward):
     """(env, reward) settings dicts with MOTION_SETTINGS[motion] under them."""
     if not isinstance(motion, str) or motion not in MOTION_SETTINGS:
-        raise ConfigError(f"motion: unknown kind of motion {motion!r}; choose one of {', '.join(MOTION_SETTINGS)}")
+        raise ConfigError(f"motion: unknown kind of motion {motion!r}; choose one of auto, {', '.join(MOTION_SETTINGS)}")
     extra = MOTION_SETTINGS[motion]
     if extra and not _implicit(env):
         raise ConfigError(f"motion {motion!r} caps the implicit residual force: it needs env.residual_mode "
                           f"'implicit', not {env.get('residual_mode')!r}")
     return {**extra.get("env", {}), **env}, {**extra.get("reward", {}), **reward}
+
+
+def _detected_motion(raw, path, env):
+    """A new job's `"motion": "auto"` (the default): "run" for an implicit job on a clip that
+    runs (core.motion_kind), else "general". A clip that cannot be read here is "general":
+    build_problem reports what is wrong with it."""
+    from .errors import MocapFormatError
+    from .mocap import load
+    from .motion_kind import motion_kind
+
+    if not _implicit(env):
+        return "general"
+    try:
+        clip = load(path(raw["clip"]), asf=path(raw.get("asf")), up_axis=raw.get("up_axis", "auto"),
+                    units=raw.get("units", "auto"), fps=raw.get("fps"))
+    except (OSError, MocapFormatError):
+        return "general"
+    return motion_kind(clip)
 
 
 def _implicit(env):

@@ -132,9 +132,9 @@ def parser():
     s.add_argument("--mode", choices=("implicit", "explicit", "off"), default="implicit")
     s.add_argument("--explicit-bodies", default="")
     s.add_argument("--preset", choices=("fast", "paper"), default="fast")
-    s.add_argument("--motion", choices=("general", "run"), default="general",
+    s.add_argument("--motion", choices=("auto", "general", "run"), default="auto",
                    help="the kind of motion: run caps the residual force's push and keeps the feet from sliding "
-                        "(core/training.py MOTION_SETTINGS)")
+                        "(core/training.py MOTION_SETTINGS); auto picks run for a clip that runs (core/motion_kind.py)")
     s.add_argument("--armature", default="", help="armature object (default: the last imported, else the active)")
     s.add_argument("--action", default="", help="action to train on (default: the armature's)")
     s.add_argument("--frames", default="", help="START-END scene frames (default: the action's keys)")

@@ -169,9 +169,11 @@ def new_job_dir(jobs_root, name):
 
 
 def job_config(clip_file, mode="implicit", explicit_bodies=(), preset="fast", minutes=10.0, iterations=None,
-               seed=0, overrides=None, motion="general"):
+               seed=0, overrides=None, motion="auto"):
     """The job config dict (core/training.py keys) for a clip file and the panel's settings;
-    `motion` is the kind of motion (core.training.MOTION_SETTINGS: "general", "run").
+    `motion` is the kind of motion: "auto" (the engine's default, left out of the config: a
+    clip that runs gets "run", core.motion_kind) or one of core.training.MOTION_SETTINGS
+    ("general", "run"), spelled out.
 
     `overrides` (a dict of the same keys) is merged on top, one level deep (tests use it for
     tiny networks and batches).
@@ -181,8 +183,8 @@ def job_config(clip_file, mode="implicit", explicit_bodies=(), preset="fast", mi
         env["explicit_bodies"] = list(explicit_bodies)
     budget = {"iterations": int(iterations)} if iterations else {"minutes": float(minutes)}
     cfg = {"clip": clip_file, "env": env, "ppo_preset": preset, "budget": budget, "seed": int(seed)}
-    if motion != "general":
-        if mode != "implicit":
+    if motion != "auto":
+        if motion != "general" and mode != "implicit":
             raise ValueError(f"motion kind {motion!r} caps the implicit residual force: it needs RFC-Implicit, "
                              f"not {mode!r}")
         cfg["motion"] = motion

@@ -29,7 +29,8 @@ MODES = (
     ("off", "Off", "No residual forces (the DeepMimic baseline)"),
 )
 MOTION_KINDS = (
-    ("general", "General", "Any motion: dance, kicks, acrobatics (the defaults)"),
+    ("auto", "Auto", "Running for a clip whose root runs (faster than 2.2 m/s) most of the time, else General"),
+    ("general", "General", "Any motion: dance, kicks, acrobatics"),
     ("run", "Running", "Runs: the residual force pushes the body at most a tenth of its weight forward or "
      "sideways and the feet are kept from sliding, so a run leans on a third less of it (walks, dance and kicks "
      "track worse this way)"),
@@ -96,7 +97,7 @@ class RFCSettings(bpy.types.PropertyGroup):
     explicit_bodies: StringProperty(name="Bodies", default="",
                                     description="Comma-separated bone names that get explicit forces "
                                                 "(empty: the pelvis and both feet)")
-    motion_kind: EnumProperty(name="Motion Kind", items=MOTION_KINDS, default="general")
+    motion_kind: EnumProperty(name="Motion Kind", items=MOTION_KINDS, default="auto")
     preset: EnumProperty(name="Quality", items=PRESETS, default="fast")
     minutes: FloatProperty(update=_finite, name="Budget (min)", default=10.0, min=0.1, max=MAX_MINUTES, soft_max=600.0,
                            description="Minutes of training (across resumes)")

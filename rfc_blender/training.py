@@ -159,7 +159,7 @@ def ensure_polling():
 
 def start(context, obj, action=None, frame_start=None, frame_end=None, mode="implicit", explicit_bodies=(),
           preset="fast", minutes=10.0, iterations=None, seed=0, overrides=None, python=None, job_dir=None,
-          from_file=False, motion="general"):
+          from_file=False, motion="auto"):
     """Export obj/action/frames into a new job, start the worker; returns the JobInfo at once.
 
     Raises RuntimeError (no interpreter) or ValueError (bad armature or range); nothing is

@@ -107,9 +107,10 @@ def test_job_config_merges_overrides():
     assert jobs.job_config("m.npz", iterations=5)["budget"] == {"iterations": 5}
 
 
-def test_job_config_names_a_kind_of_motion_only_when_it_is_not_general():
-    assert "motion" not in jobs.job_config("m.npz")
+def test_job_config_leaves_the_kind_of_motion_to_the_engine_unless_one_is_chosen():
+    assert "motion" not in jobs.job_config("m.npz")  # "auto": core.motion_kind decides
     assert jobs.job_config("m.npz", motion="run")["motion"] == "run"
+    assert jobs.job_config("m.npz", mode="explicit", motion="general")["motion"] == "general"
     for mode in ("explicit", "off"):
         with pytest.raises(ValueError, match=f"needs RFC-Implicit, not '{mode}'"):
             jobs.job_config("m.npz", mode=mode, motion="run")

@@ -166,3 +166,28 @@ def test_new_jobs_level_only_a_foot_whose_roll_wanders_saved_ones_keep_the_files
     old = read_back(saved, tmp_path)
     assert old.humanoid.level_feet is False and not any(p.level_sole for p in build_problem(old)[1].plan)
     assert resolve({**ballet, "humanoid": {"level_feet": True}}).humanoid.level_feet is True
+
+
+def test_a_new_job_on_a_clip_that_runs_gets_the_run_settings_and_any_other_clip_none(walk, tmp_path):
+    """"motion": "auto" (the default): a clip whose root runs (faster than 2.2 m/s averaged
+    over a second) at least half the time gets MOTION_SETTINGS["run"]; a walk, an explicit
+    job, a clip that cannot be read here and a saved job without the key get nothing; a
+    kind named by the user wins."""
+    from conftest import mocap
+    from core.motion_kind import RUN_SHARE, running_share
+    from core.mocap import load
+
+    fast = write_walk_bvh(str(tmp_path / "fast.bvh"), frames=60, speed_m_s=3.0)
+    assert running_share(load(fast)) == 1.0 and running_share(load(walk)) == 0.0
+    run = resolve({"clip": fast})
+    assert (run.env.residual_max_push, run.reward.w_foot_vel) == (0.1, 0.2)
+    for raw in ({"clip": walk}, {"clip": fast, "motion": "general"},
+                {"clip": fast, "env": {"residual_mode": "explicit"}}, {"clip": str(tmp_path / "absent.bvh")}):
+        assert resolve(raw).env.residual_max_push is None, raw
+    saved = resolve({"clip": fast, "motion": "general"}).to_dict()
+    assert "motion" not in saved and read_back(saved, tmp_path).env.residual_max_push is None
+    # real takes: the CMU runs run throughout, the walk into a jog (38_03) a third of the time
+    assert running_share(load(mocap("cmu_locomotion/35_17.bvh"))) == 1.0
+    assert 0.2 < running_share(load(mocap("cmu_locomotion/38_03.bvh"))) < RUN_SHARE
+    with pytest.raises(ConfigError, match="motion: unknown kind of motion 'ballet'; choose one of auto, general, run"):
+        resolve({"clip": walk, "motion": "ballet"})
