@@ -33,4 +33,5 @@ def test_train_cancel_resume_done(tmp_path):
     assert {"progress", "operator", "prop"} <= set(out["drawn"]), "the panels draw with jobs in every state"
     assert "'NoSuchBone'" in out["bad_bodies"] and out["bad_bodies_left_nothing"]
     assert out["motion_kind_config"] == "run", "the panel's Motion Kind is the job's"
+    assert out["motion_kind_default"] == "auto"
     assert out["check_ok"] and "torch" in out["check_lines"][0]

@@ -138,7 +138,9 @@ def main(workdir):
     except RuntimeError as err:
         out["bad_bodies"] = str(err)
     out["bad_bodies_left_nothing"] = len(os.listdir(prefs.jobs_root())) == before
-    # The panel's Motion Kind reaches the job config (a one-iteration job, stopped at once).
+    # The panel's Motion Kind reaches the job config (a one-iteration job, stopped at once);
+    # its default, Auto, leaves the kind to the engine (core.motion_kind).
+    out["motion_kind_default"] = scene.rfc.motion_kind
     scene.rfc.mode, scene.rfc.motion_kind = "implicit", "run"
     assert bpy.ops.rfc.train(iterations=1, overrides=json.dumps(TINY)) == {"FINISHED"}
     with open(os.path.join(scene.rfc.active_job, jobs.JOB_CONFIG)) as f:
