@@ -18,10 +18,10 @@ reference tracks (plan_transforms, for core.reference.clip_qpos and
 core.humanoid.builder.flat_foot_rotations);
 the ankle, the toes and everything below them stay where the file has them.
 
-A foot can also be levelled (HumanoidConfig.level_feet, off by default: level_rolls): rolled
-about its bone, in every frame, so its sole faces the floor about the roll it has where it
-stands. It takes out a roll that wanders (05_06's right foot); bench figures in README,
-"Quality", session 27.
+A foot can also be levelled (HumanoidConfig.level_feet: level_rolls): rolled about its bone,
+in every frame, so its sole faces the floor about the roll it has where it stands. It takes out
+a roll that wanders (05_06's right foot); new imitation jobs level only such a foot
+("auto": wandering_feet). Bench figures in docs/quality-history.md, sessions 27 and 30.
 """
 import numpy as np
 
