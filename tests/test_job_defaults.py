@@ -185,7 +185,10 @@ def test_a_new_job_on_a_clip_that_runs_gets_the_run_settings_and_any_other_clip_
                 {"clip": fast, "env": {"residual_mode": "explicit"}}, {"clip": str(tmp_path / "absent.bvh")}):
         assert resolve(raw).env.residual_max_push is None, raw
     saved = resolve({"clip": fast, "motion": "general"}).to_dict()
-    assert "motion" not in saved and read_back(saved, tmp_path).env.residual_max_push is None
+    assert "motion" not in saved  # the config.json spells out what it resolved to
+    del saved["env"]["residual_max_push"], saved["reward"]["w_foot_vel"]  # as a job saved before both settings
+    old = read_back(saved, tmp_path)
+    assert old.env.residual_max_push is None and old.reward.w_foot_vel == resolve({"clip": walk}).reward.w_foot_vel
     # real takes: the CMU runs run throughout, the walk into a jog (38_03) a third of the time
     assert running_share(load(mocap("cmu_locomotion/35_17.bvh"))) == 1.0
     assert 0.2 < running_share(load(mocap("cmu_locomotion/38_03.bvh"))) < RUN_SHARE
