@@ -96,9 +96,9 @@ LEVEL_STANCE_BAND_M = 0.03
 
 
 def _level_angles(skel, foot, rot, pos, rest):
-    """(phi (F,) radians, weight (F,) in [0, 1], standing (F,) bool) of one foot: the roll
-    about its bone that turns its sole to the floor, how much of it level_rolls applies, and
-    the frames it stands in; None for a foot with no bone or no sole to level. The sole's
+    """(axis (3,), phi (F,) radians, weight (F,) in [0, 1], standing (F,) bool) of one foot:
+    its bone (foot_axis), the roll about it that turns its sole to the floor, how much of it
+    level_rolls applies, and the frames it stands in; None for a foot with no bone or no sole to level. The sole's
     normal is the foot's own: the mean, over the frames it stands in (LEVEL_STANCE_BAND_M), of
     the way down square to its bone."""
     axis = foot_axis(skel, foot, rest)
@@ -112,7 +112,7 @@ def _level_angles(skel, foot, rot, pos, rest):
         return None
     normal /= np.linalg.norm(normal)
     phi = np.arctan2(np.cross(normal, square) @ axis, square @ normal)
-    return phi, np.clip(np.linalg.norm(square, axis=1) / LEVEL_FULL_SIN, 0.0, 1.0), standing
+    return axis, phi, np.clip(np.linalg.norm(square, axis=1) / LEVEL_FULL_SIN, 0.0, 1.0), standing
 
 
 def level_rolls(clip, feet, rot, pos):
@@ -132,8 +132,8 @@ def level_rolls(clip, feet, rot, pos):
     for foot in feet:
         angles = _level_angles(skel, foot, rot, pos, rest)
         if angles is not None:
-            phi, weight, _ = angles
-            out[foot] = axis_angle_matrix(foot_axis(skel, foot, rest), weight * phi)
+            axis, phi, weight, _ = angles
+            out[foot] = axis_angle_matrix(axis, weight * phi)
     return out
 
 
@@ -154,9 +154,10 @@ def wandering_feet(clip, feet, rot, pos):
     out = []
     for foot in feet:
         angles = _level_angles(skel, foot, rot, pos, rest)
-        if angles is None or angles[2].sum() < 10:
+        if angles is None or angles[3].sum() < 10:
             continue
-        spread = np.degrees(np.subtract(*np.percentile(angles[0][angles[2]], [90, 10])))
+        _, phi, _, standing = angles
+        spread = np.degrees(np.subtract(*np.percentile(phi[standing], [90, 10])))
         if spread > WANDERING_ROLL_DEG:
             out.append(foot)
     return out
